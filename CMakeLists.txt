@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(osteon VERSION 0.1.0
+  DESCRIPTION "Real-time virtual patient skeleton driven by a physical mannequin"
+  LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(OSTEON_BUILD_TESTS "Build the unit tests" ON)
+option(OSTEON_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
+option(OSTEON_BUILD_APPS "Build the osteon executable" ON)
+option(OSTEON_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (dev and CI presets)" OFF)
+option(OSTEON_SANITIZE "Semicolon list of sanitizers to enable (address;undefined, thread)" "")
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(OsteonWarnings)
+include(OsteonSanitizers)
+
+# Every dependency comes from Debian 12's archive (see README, "Dependencies").
+find_package(glm CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+find_package(fmt CONFIG REQUIRED)
+find_package(tinyobjloader CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)
+if(OSTEON_BUILD_APPS)
+  find_package(CLI11 CONFIG REQUIRED)
+endif()
+
+add_subdirectory(rt_core)
+add_subdirectory(anatomy)
+if(OSTEON_BUILD_APPS)
+  add_subdirectory(apps/osteon)
+endif()
+
+if(OSTEON_BUILD_TESTS OR OSTEON_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install + export: find_package(osteon CONFIG) gives the same osteon:: names ----
+include(CMakePackageConfigHelpers)
+install(EXPORT osteonTargets NAMESPACE osteon:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/osteon)
+configure_package_config_file(cmake/osteonConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/osteonConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/osteon)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/osteonConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/osteonConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/osteonConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/osteon)
+install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/osteon/examples)

@@ -1,0 +1,32 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+# Where the real OpenSim meshes are (tests skip with a message when absent).
+set(OSTEON_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder holding opensim/ test meshes")
+
+function(osteon_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE OSTEON_SHARED_DATA="${OSTEON_SHARED_DATA}")
+  osteon_target_warnings(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+if(OSTEON_BUILD_TESTS)
+  osteon_add_test(osteon_rt_core_tests SOURCES rt_core/frame_test.cpp LIBS osteon::rt_core LABELS unit)
+  osteon_add_test(osteon_anatomy_tests
+    SOURCES anatomy/mesh_test.cpp anatomy/manifest_test.cpp anatomy/recipe_test.cpp
+            anatomy/geometry_test.cpp anatomy/frames_test.cpp anatomy/generator_test.cpp
+            anatomy/robust_test.cpp anatomy/opensim_test.cpp
+    LIBS osteon::anatomy fmt::fmt LABELS unit)
+  target_compile_definitions(osteon_anatomy_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(OSTEON_BUILD_APPS)
+    add_subdirectory(cli)
+  endif()
+  add_subdirectory(consumer)
+endif()
+
+if(OSTEON_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,15 @@
+#include <osteon/anatomy/frames.hpp>
+#include <osteon/anatomy/generator.hpp>
+#include <osteon/rt_core/frame.hpp>
+
+#include <cstdio>
+
+int main() {
+  osteon::Frame f;
+  if (osteon::orthonormality_error(f) != 0.0) return 1;
+  auto frames = osteon::compute_frames(osteon::generate_skeleton({.target_vertices = 2000}).anatomy,
+                                       osteon::builtin_recipe());
+  if (!frames || frames->size() != 13) return 2;
+  std::printf("%zu bones, hips at y=%.3f\n", frames->size(), (*frames)[0].frame.centre.y);
+  return 0;
+}
