@@ -25,8 +25,10 @@ std::string read_text(const std::filesystem::path& p, bool& ok) {
 Result<void> validate_regions(Anatomy& anatomy) {
   const std::size_t n = anatomy.mesh.vertices.size();
   for (auto& [name, idx] : anatomy.regions) {
-    std::sort(idx.begin(), idx.end());
-    idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+    if (std::adjacent_find(idx.begin(), idx.end(), std::greater_equal<>()) != idx.end()) {
+      std::sort(idx.begin(), idx.end());  // labels as written may be in any order, with repeats
+      idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+    }
     if (!idx.empty() && idx.back() >= n) {
       return fail(ErrorKind::invalid,
                   fmt::format("{}: region '{}': vertex index {} out of range (the meshes have {} "
@@ -67,6 +69,10 @@ Result<Anatomy> parse_anatomy(std::string_view text, const std::string& source,
       return fail(ErrorKind::invalid, fmt::format("{}: more than 2^32 vertices", source));
     anatomy.mesh_files.push_back(p.string());
     anatomy.mesh_first_vertex.push_back(base);
+    if (base == 0) {  // the first (often only) mesh: take it, no copy
+      anatomy.mesh = std::move(*mesh);
+      continue;
+    }
     anatomy.mesh.vertices.insert(anatomy.mesh.vertices.end(), mesh->vertices.begin(), mesh->vertices.end());
     anatomy.mesh.triangles.reserve(anatomy.mesh.triangles.size() + mesh->triangles.size());
     for (const auto& t : mesh->triangles) anatomy.mesh.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
@@ -92,13 +98,13 @@ Result<Anatomy> parse_anatomy(std::string_view text, const std::string& source,
     idx.reserve(list.size());
     for (std::size_t k = 0; k < list.size(); ++k) {
       const auto& v = list[k];
-      if (!v.is_number_integer() || (v.is_number_integer() && v.get<std::int64_t>() < 0) ||
-          v.get<std::int64_t>() > 0xFFFFFFFFll) {
+      const auto* u = v.get_ptr<const json::number_unsigned_t*>();  // non-negative integers only
+      if (u == nullptr || *u > 0xFFFFFFFFull) {
         return fail(ErrorKind::invalid,
                     fmt::format("{}: region '{}': entry {} ({}) is not a vertex index", source, name, k,
                                 v.dump()));
       }
-      idx.push_back(static_cast<std::uint32_t>(v.get<std::int64_t>()));
+      idx.push_back(static_cast<std::uint32_t>(*u));
     }
     anatomy.regions.emplace(name, std::move(idx));
   }

@@ -142,6 +142,13 @@ Result<Mesh> load_with_assimp(const std::filesystem::path& path) {
                 fmt::format("{}: malformed mesh: {}", path.string(), importer.GetErrorString()));
   }
   Mesh mesh;
+  std::size_t nv = 0, nf = 0;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    nv += scene->mMeshes[m]->mNumVertices;
+    nf += scene->mMeshes[m]->mNumFaces;
+  }
+  mesh.vertices.reserve(nv);
+  mesh.triangles.reserve(nf);
   for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
     const aiMesh* am = scene->mMeshes[m];
     const auto base = static_cast<std::uint32_t>(mesh.vertices.size());

@@ -105,14 +105,14 @@ void BM_FramesOnly(benchmark::State& state, bool robust) {
   counters(state);
 }
 
-BENCHMARK_CAPTURE(BM_ReadFileOnly, ply, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_LoadAnatomy, ply, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_LoadAndFrames, ply, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_ReadFileOnly, obj, true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_LoadAnatomy, obj, true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_LoadAndFrames, obj, true)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_FramesOnly, plain, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_FramesOnly, robust, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ReadFileOnly, ply, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_LoadAnatomy, ply, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_LoadAndFrames, ply, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_ReadFileOnly, obj, true)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_LoadAnatomy, obj, true)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_LoadAndFrames, obj, true)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_FramesOnly, plain, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_FramesOnly, robust, true)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
