@@ -28,6 +28,11 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(fmt CONFIG REQUIRED)
 find_package(tinyobjloader CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+# toml++: through pkg-config, whose search path a cross toolchain file points at the target
+# (Debian's tomlplusplusConfig.cmake hard-codes the x86_64 library path).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 if(OSTEON_BUILD_APPS)
   find_package(CLI11 CONFIG REQUIRED)
 endif()

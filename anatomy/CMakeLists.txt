@@ -3,11 +3,14 @@
 
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/seed_recipe.json OSTEON_SEED_RECIPE)
 configure_file(src/builtin_recipe.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_recipe.cpp @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/seed_recipe.json)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/builtin_rig.toml OSTEON_BUILTIN_RIG)
+configure_file(src/builtin_rig.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/builtin_rig.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/seed_recipe.json data/builtin_rig.toml)
 
 add_library(osteon_anatomy
   src/mesh.cpp src/manifest.cpp src/recipe.cpp src/geometry.cpp src/robust.cpp src/frames.cpp
-  src/generator.cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_recipe.cpp)
+  src/generator.cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_recipe.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/builtin_rig.cpp)
 add_library(osteon::anatomy ALIAS osteon_anatomy)
 set_target_properties(osteon_anatomy PROPERTIES EXPORT_NAME anatomy OUTPUT_NAME osteon_anatomy
   POSITION_INDEPENDENT_CODE ON)
@@ -20,4 +23,4 @@ osteon_target_warnings(osteon_anatomy)
 install(TARGETS osteon_anatomy EXPORT osteonTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES data/seed_recipe.json DESTINATION ${CMAKE_INSTALL_DATADIR}/osteon/recipes)
+install(FILES data/seed_recipe.json data/builtin_rig.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/osteon)

@@ -1,12 +1,14 @@
 # osteon::rt_core: the real-time half. Never allocates in its cycle-time entry points.
-add_library(osteon_rt_core src/frame.cpp)
+add_library(osteon_rt_core
+  src/frame.cpp src/step.cpp                                        # cycle time
+  src/skeleton_model.cpp src/calibration.cpp src/rig_config.cpp)    # load time
 add_library(osteon::rt_core ALIAS osteon_rt_core)
 set_target_properties(osteon_rt_core PROPERTIES EXPORT_NAME rt_core OUTPUT_NAME osteon_rt_core
   POSITION_INDEPENDENT_CODE ON)
 target_include_directories(osteon_rt_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(osteon_rt_core PUBLIC glm::glm)
+target_link_libraries(osteon_rt_core PUBLIC glm::glm PRIVATE fmt::fmt PkgConfig::TOMLPP ZLIB::ZLIB)
 # GLM's layout macros, once, for the library and all its consumers (see glm_config.hpp).
 target_compile_definitions(osteon_rt_core PUBLIC GLM_FORCE_RADIANS GLM_FORCE_XYZW_ONLY
   GLM_ENABLE_EXPERIMENTAL)

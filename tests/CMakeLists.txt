@@ -14,7 +14,16 @@ function(osteon_add_test name)
 endfunction()
 
 if(OSTEON_BUILD_TESTS)
-  osteon_add_test(osteon_rt_core_tests SOURCES rt_core/frame_test.cpp LIBS osteon::rt_core LABELS unit)
+  osteon_add_test(osteon_rt_core_tests
+    SOURCES rt_core/frame_test.cpp rt_core/step_test.cpp rt_core/calibration_test.cpp
+            rt_core/skeleton_model_test.cpp
+    LIBS osteon::rt_core osteon::anatomy LABELS unit)
+  target_compile_definitions(osteon_rt_core_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # Its own executable: it replaces the global operator new / delete.
+  osteon_add_test(osteon_rt_alloc_tests SOURCES rt_core/alloc_test.cpp
+    LIBS osteon::rt_core osteon::anatomy LABELS unit)
+  # GCC sees malloc/free behind the replaced operators once inlined; that pairing is the point.
+  target_compile_options(osteon_rt_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   osteon_add_test(osteon_anatomy_tests
     SOURCES anatomy/mesh_test.cpp anatomy/manifest_test.cpp anatomy/recipe_test.cpp
             anatomy/geometry_test.cpp anatomy/frames_test.cpp anatomy/generator_test.cpp

@@ -226,6 +226,13 @@ std::string frames_to_json(const std::vector<BoneFrame>& bones) {
   return s;
 }
 
+std::vector<BoneRest> to_bone_rest(const std::vector<BoneFrame>& bones) {
+  std::vector<BoneRest> out;
+  out.reserve(bones.size());
+  for (const auto& b : bones) out.push_back({b.name, b.parent, b.frame});
+  return out;
+}
+
 std::string frames_summary(const std::vector<BoneFrame>& bones) {
   std::string s = fmt::format("{:<14} {:<14} {:>28}  {}\n", "bone", "parent", "centre", "fit / robust");
   for (const auto& b : bones) {

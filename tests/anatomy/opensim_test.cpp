@@ -12,8 +12,16 @@
 
 namespace {
 
+// The shared data folder: $OSTEON_SHARED_DATA, else ../shared/data next to the source tree
+// (as configured), else /work/shared/data. Tests skip with a message when none has the file.
 std::filesystem::path data(const std::string& name) {
-  return std::filesystem::path(OSTEON_SHARED_DATA) / "opensim" / name;
+  std::vector<std::filesystem::path> roots;
+  if (const char* env = std::getenv("OSTEON_SHARED_DATA")) roots.emplace_back(env);
+  roots.emplace_back(OSTEON_SHARED_DATA);
+  roots.emplace_back("/work/shared/data");
+  for (const auto& r : roots)
+    if (std::filesystem::exists(r / "opensim" / name)) return r / "opensim" / name;
+  return roots.front() / "opensim" / name;
 }
 
 osteon::SphereFit fit_head(const osteon::Mesh& m, glm::dvec3 direction, std::size_t& picked) {

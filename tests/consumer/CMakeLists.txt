@@ -7,6 +7,7 @@ if(NOT CMAKE_CROSSCOMPILING)
       -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/project
       -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/work
       -DGENERATOR=${CMAKE_GENERATOR}
+      "-DSANITIZE=${OSTEON_SANITIZE}"
       -P ${CMAKE_CURRENT_SOURCE_DIR}/run_consumer.cmake)
   set_tests_properties(osteon_install_consumer PROPERTIES LABELS "host" TIMEOUT 300)
 endif()

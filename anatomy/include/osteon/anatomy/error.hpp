@@ -1,30 +1,3 @@
 #pragma once
-// Load-time errors: one message that names the file and, where one is at fault, the region,
-// bone, key or line. Load-time functions return Result<T>; nothing at load time throws
-// across the library boundary.
-#include <expected>
-#include <string>
-#include <utility>
-
-namespace osteon {
-
-enum class ErrorKind {
-  io,          // file missing or unreadable
-  parse,       // malformed file (syntax)
-  invalid,     // well-formed but semantically wrong (unknown parent, bad index, ...)
-  geometry,    // degenerate geometry (parallel axes, coplanar sphere points, small cap)
-};
-
-struct Error {
-  ErrorKind kind = ErrorKind::invalid;
-  std::string message;  // complete, ready to print: "<file>: region 'ilium_l': ..."
-};
-
-template <class T>
-using Result = std::expected<T, Error>;
-
-[[nodiscard]] inline std::unexpected<Error> fail(ErrorKind kind, std::string message) {
-  return std::unexpected<Error>(Error{kind, std::move(message)});
-}
-
-}  // namespace osteon
+// Load-time errors live in rt_core (shared by every module); this header keeps the old path.
+#include <osteon/rt_core/error.hpp>

@@ -8,6 +8,7 @@
 #include <osteon/anatomy/recipe.hpp>
 #include <osteon/anatomy/robust.hpp>
 #include <osteon/rt_core/frame.hpp>
+#include <osteon/rt_core/skeleton_model.hpp>
 
 #include <optional>
 #include <string>
@@ -38,6 +39,13 @@ struct BoneFrame {
 // JSON with 17 significant digits: {"bones": [{"name", "parent", "centre", "x", "y", "z",
 // "fit"?: {"radius", "rms", "max_residual", "cap_half_angle_deg", "points"}, "robust"?: {...}}]}
 [[nodiscard]] std::string frames_to_json(const std::vector<BoneFrame>& bones);
+
+// The frames as the real-time core's load-time input (osteon::build_skeleton_model).
+[[nodiscard]] std::vector<BoneRest> to_bone_rest(const std::vector<BoneFrame>& bones);
+
+// The rig (channels, joints: TOML, docs/rig-config.md) of the built-in generic mannequin,
+// matching the seed's 13 bones: examples/builtin-rig.toml.
+[[nodiscard]] std::string_view builtin_rig_text() noexcept;
 
 // A readable table for people (stderr of `osteon frames`).
 [[nodiscard]] std::string frames_summary(const std::vector<BoneFrame>& bones);

@@ -1,0 +1,134 @@
+#pragma once
+// SkeletonModel: everything constant about a mannequin's skeleton, built once at load time
+// from the bone frames and the rig (channels, joints, transmissions), then immutable.
+// Bones are ordered parent before child. Capacities are compile-time (limits.hpp); a model
+// beyond them is refused, never truncated.
+#include <osteon/rt_core/calibration.hpp>
+#include <osteon/rt_core/error.hpp>
+#include <osteon/rt_core/frame.hpp>
+#include <osteon/rt_core/limits.hpp>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace osteon {
+
+enum class JointType : std::uint8_t { hinge = 1, universal = 2, ball = 3 };  // value = DOF count
+
+// Intrinsic rotation sequences about the bone's local axes: R = R(a1, q1) R(a2, q2) R(a3, q3).
+// Cardan (three different axes) and proper Euler (first = last) sequences.
+enum class EulerSequence : std::uint8_t { xyz, xzy, yxz, yzx, zxy, zyx, xyx, xzx, yxy, yzy, zxz, zyz };
+
+// What a joint does when one of its channels is stale or faulted.
+enum class StalePolicy : std::uint8_t {
+  hold,     // keep the last good value
+  neutral,  // go back to the neutral value linearly over return_time_ns
+};
+
+// Limit policy (documented, the only one): a DOF outside [lower, upper] is clamped to the
+// nearer bound and the bone is flagged `clamped` for that cycle.
+struct JointDef {
+  std::uint16_t bone = 0;           // index in the model's bone order
+  JointType type = JointType::hinge;
+  std::uint8_t dofs = 1;
+  std::array<glm::dvec3, kMaxDofsPerJoint> axes{};  // unit axes in the bone's local frame
+  std::array<double, kMaxDofsPerJoint> neutral{};   // radians: the value at which the joint is at rest
+  std::array<double, kMaxDofsPerJoint> lower{};     // radians
+  std::array<double, kMaxDofsPerJoint> upper{};     // radians
+  std::uint16_t first_dof = 0;      // index of this joint's first DOF in the model's DOF vector
+  StalePolicy stale = StalePolicy::hold;
+  std::int64_t return_time_ns = 500'000'000;
+};
+
+// dof_value += gain * channel_angle, summed over the terms of a DOF: one-to-one with a ratio,
+// or coupled / differential transmissions (two encoders sharing two DOFs).
+struct TransmissionTerm {
+  std::uint16_t dof = 0;
+  std::uint16_t channel = 0;
+  double gain = 1.0;
+};
+
+struct SkeletonModel {
+  // ---- bones, parent before child ----
+  std::size_t bone_count = 0;
+  std::array<std::int16_t, kMaxBones> parent{};          // -1 for a root
+  std::array<glm::dquat, kMaxBones> rest_local_rotation{};  // relative to the parent's frame
+  std::array<glm::dvec3, kMaxBones> rest_local_position{};  // centre in the parent's frame
+  std::array<glm::dquat, kMaxBones> rest_world_rotation{};
+  std::array<glm::dvec3, kMaxBones> rest_world_position{};
+  std::array<glm::dmat4, kMaxBones> inverse_rest_world{};   // for skinning matrices
+  std::array<std::int16_t, kMaxBones> joint_of_bone{};      // -1: rigid to its parent
+
+  // ---- joints and DOFs ----
+  std::size_t joint_count = 0;
+  std::array<JointDef, kMaxJoints> joints{};
+  std::size_t dof_count = 0;
+  std::array<std::uint16_t, kMaxDofs> joint_of_dof{};
+
+  // ---- channels and the channel -> DOF map ----
+  std::size_t channel_count = 0;
+  std::array<ChannelCalibration, kMaxChannels> channels{};
+  std::size_t term_count = 0;
+  std::array<TransmissionTerm, kMaxTransmissionTerms> terms{};  // sorted by dof
+
+  // ---- names (load time only, never touched by step) ----
+  std::vector<std::string> bone_names;
+  std::vector<std::string> channel_names;
+
+  [[nodiscard]] std::optional<std::size_t> bone_index(std::string_view name) const;
+  [[nodiscard]] std::optional<std::size_t> channel_index(std::string_view name) const;
+};
+
+// ---- load-time descriptions ----
+
+struct BoneRest {
+  std::string name;
+  std::optional<std::string> parent;
+  Frame frame;  // world frame of the bone at rest (from osteon::anatomy)
+};
+
+struct ChannelConfig {
+  std::string name;
+  ChannelCalibration calibration;
+};
+
+struct JointInput {
+  std::string channel;
+  std::size_t dof = 0;  // index within the joint
+  double gain = 1.0;
+};
+
+struct JointConfig {
+  std::string bone;
+  JointType type = JointType::hinge;
+  EulerSequence sequence = EulerSequence::zxy;  // ball joints
+  std::vector<glm::dvec3> axes;                 // hinge: 1, universal: 2 (ball: from sequence)
+  std::array<double, kMaxDofsPerJoint> neutral{};
+  std::array<double, kMaxDofsPerJoint> lower{-1e9, -1e9, -1e9};
+  std::array<double, kMaxDofsPerJoint> upper{1e9, 1e9, 1e9};
+  StalePolicy stale = StalePolicy::hold;
+  std::int64_t return_time_ns = 500'000'000;
+  std::vector<JointInput> inputs;
+};
+
+struct RigConfig {
+  std::string source;  // for messages
+  std::vector<ChannelConfig> channels;
+  std::vector<JointConfig> joints;
+};
+
+// The axes of an Euler sequence, as unit vectors of the bone's local frame.
+[[nodiscard]] std::array<glm::dvec3, 3> sequence_axes(EulerSequence s) noexcept;
+
+// Builds the model. Errors name the bone, joint or channel at fault.
+[[nodiscard]] Result<SkeletonModel> build_skeleton_model(std::span<const BoneRest> bones, const RigConfig& rig);
+
+// A copy of `model` with the zero offsets of `calibration` applied (unknown channels refused).
+[[nodiscard]] Result<SkeletonModel> apply_calibration(const SkeletonModel& model, const CalibrationSet& calibration,
+                                                      const std::string& source);
+
+}  // namespace osteon

@@ -1,0 +1,256 @@
+#include <osteon/rt_core/fast_math.hpp>
+#include <osteon/rt_core/step.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace osteon {
+
+void PoseState::reset(const SkeletonModel& model) noexcept {
+  channels.fill(ChannelState{});
+  for (std::size_t j = 0; j < model.joint_count; ++j) {
+    const JointDef& d = model.joints[j];
+    for (std::size_t k = 0; k < d.dofs; ++k) {
+      dof[d.first_dof + k] = d.neutral[k];
+      dof_last_good[d.first_dof + k] = d.neutral[k];
+      dof_stale_from[d.first_dof + k] = d.neutral[k];
+      dof_stale_since[d.first_dof + k] = 0;
+      dof_stale[d.first_dof + k] = 0;
+    }
+  }
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    BonePose& p = bones[b];
+    p = BonePose{};
+    p.position = model.rest_world_position[b];
+    p.orientation = model.rest_world_rotation[b];
+    p.rotation = glm::mat3_cast(p.orientation);
+    p.transform = glm::dmat4(p.rotation);
+    p.transform[3] = glm::dvec4(p.position, 1.0);
+    local_rotation[b] = model.rest_local_rotation[b];
+  }
+  counters = StepCounters{};
+  last_step_ns = 0;
+  first = true;
+}
+
+glm::dquat joint_rotation(const JointDef& d, const double* q) noexcept {
+  glm::dquat r(1.0, 0.0, 0.0, 0.0);
+  for (std::size_t k = 0; k < d.dofs; ++k) {
+    double s = 0.0, c = 1.0;
+    sincos_fast(0.5 * (q[k] - d.neutral[k]), s, c);
+    const glm::dvec3 a = d.axes[k] * s;
+    r = r * glm::dquat(c, a.x, a.y, a.z);  // intrinsic: each rotation about the rotated axes
+  }
+  return r;
+}
+
+namespace {
+
+// R in the basis (a1, a2, a1 x a2), as a row-major 3x3.
+void in_basis(const glm::dquat& r, const glm::dvec3& a1, const glm::dvec3& a2, double m[3][3]) noexcept {
+  const glm::dvec3 a3 = glm::cross(a1, a2);
+  const glm::dmat3 b(a1, a2, a3);
+  const glm::dmat3 rp = glm::transpose(b) * glm::mat3_cast(r) * b;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m[i][j] = rp[j][i];  // glm is column-major
+}
+
+}  // namespace
+
+std::array<double, 3> joint_angles(const JointDef& d, const glm::dquat& r) noexcept {
+  std::array<double, 3> q{0.0, 0.0, 0.0};
+  if (d.dofs == 1) {
+    const double v = glm::dot(glm::dvec3(r.x, r.y, r.z), d.axes[0]);
+    double a = 2.0 * std::atan2(v, r.w);
+    if (a > std::numbers::pi) a -= 2.0 * std::numbers::pi;
+    if (a <= -std::numbers::pi) a += 2.0 * std::numbers::pi;
+    q[0] = a + d.neutral[0];
+    return q;
+  }
+  const bool proper = d.dofs == 3 && d.axes[0] == d.axes[2];
+  double m[3][3];
+  in_basis(r, d.axes[0], d.axes[1], m);
+  if (proper) {  // R = Rx(a) Ry(b) Rx(c) in the basis
+    q[1] = std::acos(std::clamp(m[0][0], -1.0, 1.0));
+    q[0] = std::atan2(m[1][0], -m[2][0]);
+    q[2] = std::atan2(m[0][1], m[0][2]);
+  } else {  // R = Rx(a) Ry(b) Rz(c) in the basis (a1, a2, a1 x a2)
+    q[1] = std::asin(std::clamp(m[0][2], -1.0, 1.0));
+    q[0] = std::atan2(-m[1][2], m[2][2]);
+    q[2] = std::atan2(-m[0][1], m[0][0]);
+    // The third axis may be -(a1 x a2) (a left-handed sequence such as x, z, y).
+    if (d.dofs == 3 && glm::dot(glm::cross(d.axes[0], d.axes[1]), d.axes[2]) < 0.0) q[2] = -q[2];
+  }
+  for (std::size_t k = 0; k < d.dofs; ++k) q[k] += d.neutral[k];
+  return q;
+}
+
+StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Reading> readings, std::int64_t now_ns) noexcept {
+  StepCounters& cnt = st.counters;
+  ++cnt.cycles;
+  // 1. Readings, in arrival order (every sample counts for unwrapping rollovers).
+  for (const Reading& r : readings) {
+    ++cnt.readings;
+    if (r.channel >= model.channel_count) {
+      ++cnt.unknown_channel_readings;
+      continue;
+    }
+    ChannelState& cs = st.channels[r.channel];
+    if ((r.flags & kReadingFault) != 0) {
+      cs.faulted = true;
+      continue;
+    }
+    if (!std::isfinite(r.value)) {
+      ++cnt.rejected_readings;
+      cs.faulted = true;
+      continue;
+    }
+    calibrate_reading(model.channels[r.channel], cs, r.value, r.t_ns);
+  }
+
+  // 2. Channel health: 1 stale, 2 faulted.
+  std::array<std::uint8_t, kMaxChannels> health;
+  cnt.stale_channels = 0;
+  cnt.faulted_channels = 0;
+  for (std::size_t c = 0; c < model.channel_count; ++c) {
+    const ChannelState& cs = st.channels[c];
+    std::uint8_t h = 0;
+    if (!cs.seen || now_ns - cs.last_ns > model.channels[c].stale_timeout_ns) {
+      h |= 1;
+      ++cnt.stale_channels;
+    }
+    if (cs.faulted) {
+      h |= 2;
+      ++cnt.faulted_channels;
+    }
+    health[c] = h;
+  }
+
+  // 3. Channel angles -> DOF values (terms sorted by DOF), 4. stale policy, limits.
+  std::array<double, kMaxDofs> sum;
+  std::array<std::uint8_t, kMaxDofs> bad;
+  std::array<std::uint8_t, kMaxDofs> has_input;
+  std::fill_n(sum.begin(), model.dof_count, 0.0);
+  std::fill_n(bad.begin(), model.dof_count, std::uint8_t{0});
+  std::fill_n(has_input.begin(), model.dof_count, std::uint8_t{0});
+  for (std::size_t t = 0; t < model.term_count; ++t) {
+    const TransmissionTerm& term = model.terms[t];
+    sum[term.dof] += term.gain * st.channels[term.channel].filtered;
+    bad[term.dof] |= health[term.channel];
+    has_input[term.dof] = 1;
+  }
+  std::array<std::uint8_t, kMaxBones> flags{};
+  cnt.clamped_dofs = 0;
+  for (std::size_t j = 0; j < model.joint_count; ++j) {
+    const JointDef& d = model.joints[j];
+    std::uint8_t bf = 0;
+    for (std::size_t k = 0; k < d.dofs; ++k) {
+      const std::size_t i = d.first_dof + k;
+      double v = d.neutral[k];
+      if (has_input[i]) {
+        if (bad[i] != 0) {
+          if (!st.dof_stale[i]) {
+            st.dof_stale[i] = 1;
+            st.dof_stale_from[i] = st.dof_last_good[i];
+            st.dof_stale_since[i] = now_ns;
+          }
+          if ((bad[i] & 1) != 0) bf |= kBoneStale;
+          if ((bad[i] & 2) != 0) bf |= kBoneFaulted;
+          if (d.stale == StalePolicy::hold) {
+            v = st.dof_stale_from[i];
+          } else {
+            const double f = std::min(1.0, static_cast<double>(now_ns - st.dof_stale_since[i]) /
+                                               static_cast<double>(d.return_time_ns));
+            v = st.dof_stale_from[i] + f * (d.neutral[k] - st.dof_stale_from[i]);
+          }
+        } else {
+          st.dof_stale[i] = 0;
+          v = sum[i];
+          st.dof_last_good[i] = v;
+        }
+      }
+      if (v < d.lower[k]) {
+        v = d.lower[k];
+        bf |= kBoneClamped;
+        ++cnt.clamped_dofs;
+      } else if (v > d.upper[k]) {
+        v = d.upper[k];
+        bf |= kBoneClamped;
+        ++cnt.clamped_dofs;
+      }
+      st.dof[i] = v;
+    }
+    flags[d.bone] = bf;
+  }
+
+  // 5. Local rotations and 6. forward kinematics, parent before child.
+  const double dt = st.first ? 0.0 : static_cast<double>(now_ns - st.last_step_ns) * 1e-9;
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    glm::dquat local = model.rest_local_rotation[b];
+    const int j = model.joint_of_bone[b];
+    if (j >= 0) {
+      const JointDef& d = model.joints[static_cast<std::size_t>(j)];
+      local = local * joint_rotation(d, &st.dof[d.first_dof]);
+    }
+    st.local_rotation[b] = local;
+    BonePose& p = st.bones[b];
+    const glm::dquat prev = p.orientation;
+    const int parent = model.parent[b];
+    glm::dquat world;
+    glm::dvec3 pos;
+    if (parent < 0) {
+      world = local;
+      pos = model.rest_local_position[b];
+    } else {
+      const BonePose& pp = st.bones[static_cast<std::size_t>(parent)];
+      world = pp.orientation * local;
+      pos = pp.position + pp.orientation * model.rest_local_position[b];
+    }
+    // Renormalise every cycle: products of unit quaternions stay unit to rounding only.
+    const double n2 = glm::dot(world, world);
+    world *= (3.0 - n2) * 0.5;  // one Newton step of 1/sqrt(n2), exact to 1e-16 near 1
+    if (world.w < 0.0) world = -world;
+    p.orientation = world;
+    p.position = pos;
+    p.rotation = glm::mat3_cast(world);
+    p.transform[0] = glm::dvec4(p.rotation[0], 0.0);
+    p.transform[1] = glm::dvec4(p.rotation[1], 0.0);
+    p.transform[2] = glm::dvec4(p.rotation[2], 0.0);
+    p.transform[3] = glm::dvec4(pos, 1.0);
+    // Skinning: current world * inverse rest world = rotation q_s and translation t_s.
+    const glm::dquat qs = world * glm::conjugate(model.rest_world_rotation[b]);
+    const glm::dvec3 ts = pos - qs * model.rest_world_position[b];
+    const glm::dmat3 rs = glm::mat3_cast(qs);
+    p.skinning[0] = glm::dvec4(rs[0], 0.0);
+    p.skinning[1] = glm::dvec4(rs[1], 0.0);
+    p.skinning[2] = glm::dvec4(rs[2], 0.0);
+    p.skinning[3] = glm::dvec4(ts, 1.0);
+    p.skin_real = qs;
+    p.skin_dual = glm::dquat(0.0, 0.5 * ts.x, 0.5 * ts.y, 0.5 * ts.z) * qs;
+    // Angular velocity from the last two cycles: dq = q * conj(q_prev) = [cos(a/2), sin(a/2) n].
+    if (dt > 0.0) {
+      glm::dquat dq = world * glm::conjugate(prev);
+      if (dq.w < 0.0) dq = -dq;
+      const glm::dvec3 v(dq.x, dq.y, dq.z);
+      const double s2 = glm::dot(v, v);
+      double k;  // angle / sin(angle / 2)
+      if (s2 < 1e-4) {
+        k = 2.0 * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0);  // 2 asin(s)/s, series
+      } else {
+        const double s = std::sqrt(s2);
+        k = 2.0 * std::atan2(s, dq.w) / s;
+      }
+      p.angular_velocity = v * (k / dt);
+    } else {
+      p.angular_velocity = glm::dvec3(0.0);
+    }
+    p.flags = flags[b];
+  }
+  st.last_step_ns = now_ns;
+  st.first = false;
+  const bool degraded = cnt.stale_channels != 0 || cnt.faulted_channels != 0 || cnt.clamped_dofs != 0;
+  return degraded ? StepStatus::degraded : StepStatus::ok;
+}
+
+}  // namespace osteon
