@@ -28,6 +28,7 @@ void PoseState::reset(const SkeletonModel& model) noexcept {
     p.transform = glm::dmat4(p.rotation);
     p.transform[3] = glm::dvec4(p.position, 1.0);
     local_rotation[b] = model.rest_local_rotation[b];
+    previous_orientation[b] = p.orientation;
   }
   counters = StepCounters{};
   last_step_ns = 0;
@@ -84,6 +85,76 @@ std::array<double, 3> joint_angles(const JointDef& d, const glm::dquat& r) noexc
   }
   for (std::size_t k = 0; k < d.dofs; ++k) q[k] += d.neutral[k];
   return q;
+}
+
+
+void forward_kinematics(const SkeletonModel& model, PoseState& st) noexcept {
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    glm::dquat local = model.rest_local_rotation[b];
+    const int j = model.joint_of_bone[b];
+    if (j >= 0) {
+      const JointDef& d = model.joints[static_cast<std::size_t>(j)];
+      local = local * joint_rotation(d, &st.dof[d.first_dof]);
+    }
+    st.local_rotation[b] = local;
+    BonePose& p = st.bones[b];
+    st.previous_orientation[b] = p.orientation;
+    const int parent = model.parent[b];
+    glm::dquat world;
+    if (parent < 0) {
+      world = local;
+      p.position = model.rest_local_position[b];
+    } else {
+      const BonePose& pp = st.bones[static_cast<std::size_t>(parent)];
+      world = pp.orientation * local;
+      p.position = pp.position + pp.orientation * model.rest_local_position[b];
+    }
+    // Renormalise every cycle: products of unit quaternions stay unit to rounding only.
+    const double n2 = glm::dot(world, world);
+    world *= (3.0 - n2) * 0.5;  // one Newton step of 1/sqrt(n2), exact to 1e-16 near 1
+    if (world.w < 0.0) world = -world;
+    p.orientation = world;
+  }
+}
+
+void compute_outputs(const SkeletonModel& model, PoseState& st, double dt) noexcept {
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    BonePose& p = st.bones[b];
+    const glm::dquat world = p.orientation;
+    const glm::dvec3 pos = p.position;
+    p.rotation = glm::mat3_cast(world);
+    p.transform[0] = glm::dvec4(p.rotation[0], 0.0);
+    p.transform[1] = glm::dvec4(p.rotation[1], 0.0);
+    p.transform[2] = glm::dvec4(p.rotation[2], 0.0);
+    p.transform[3] = glm::dvec4(pos, 1.0);
+    // Skinning: current world * inverse rest world = rotation q_s and translation t_s.
+    const glm::dquat qs = world * glm::conjugate(model.rest_world_rotation[b]);
+    const glm::dvec3 ts = pos - qs * model.rest_world_position[b];
+    const glm::dmat3 rs = glm::mat3_cast(qs);
+    p.skinning[0] = glm::dvec4(rs[0], 0.0);
+    p.skinning[1] = glm::dvec4(rs[1], 0.0);
+    p.skinning[2] = glm::dvec4(rs[2], 0.0);
+    p.skinning[3] = glm::dvec4(ts, 1.0);
+    p.skin_real = qs;
+    p.skin_dual = glm::dquat(0.0, 0.5 * ts.x, 0.5 * ts.y, 0.5 * ts.z) * qs;
+    // Angular velocity from the last two cycles: dq = q * conj(q_prev) = [cos(a/2), sin(a/2) n].
+    if (dt > 0.0) {
+      glm::dquat dq = world * glm::conjugate(st.previous_orientation[b]);
+      if (dq.w < 0.0) dq = -dq;
+      const glm::dvec3 v(dq.x, dq.y, dq.z);
+      const double s2 = glm::dot(v, v);
+      double k;  // angle / sin(angle / 2)
+      if (s2 < 1e-4) {
+        k = 2.0 * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0);  // 2 asin(s)/s, series
+      } else {
+        const double s = std::sqrt(s2);
+        k = 2.0 * std::atan2(s, dq.w) / s;
+      }
+      p.angular_velocity = v * (k / dt);
+    } else {
+      p.angular_velocity = glm::dvec3(0.0);
+    }
+  }
 }
 
 StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Reading> readings, std::int64_t now_ns) noexcept {
@@ -184,69 +255,10 @@ StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Readi
     flags[d.bone] = bf;
   }
 
-  // 5. Local rotations and 6. forward kinematics, parent before child.
   const double dt = st.first ? 0.0 : static_cast<double>(now_ns - st.last_step_ns) * 1e-9;
-  for (std::size_t b = 0; b < model.bone_count; ++b) {
-    glm::dquat local = model.rest_local_rotation[b];
-    const int j = model.joint_of_bone[b];
-    if (j >= 0) {
-      const JointDef& d = model.joints[static_cast<std::size_t>(j)];
-      local = local * joint_rotation(d, &st.dof[d.first_dof]);
-    }
-    st.local_rotation[b] = local;
-    BonePose& p = st.bones[b];
-    const glm::dquat prev = p.orientation;
-    const int parent = model.parent[b];
-    glm::dquat world;
-    glm::dvec3 pos;
-    if (parent < 0) {
-      world = local;
-      pos = model.rest_local_position[b];
-    } else {
-      const BonePose& pp = st.bones[static_cast<std::size_t>(parent)];
-      world = pp.orientation * local;
-      pos = pp.position + pp.orientation * model.rest_local_position[b];
-    }
-    // Renormalise every cycle: products of unit quaternions stay unit to rounding only.
-    const double n2 = glm::dot(world, world);
-    world *= (3.0 - n2) * 0.5;  // one Newton step of 1/sqrt(n2), exact to 1e-16 near 1
-    if (world.w < 0.0) world = -world;
-    p.orientation = world;
-    p.position = pos;
-    p.rotation = glm::mat3_cast(world);
-    p.transform[0] = glm::dvec4(p.rotation[0], 0.0);
-    p.transform[1] = glm::dvec4(p.rotation[1], 0.0);
-    p.transform[2] = glm::dvec4(p.rotation[2], 0.0);
-    p.transform[3] = glm::dvec4(pos, 1.0);
-    // Skinning: current world * inverse rest world = rotation q_s and translation t_s.
-    const glm::dquat qs = world * glm::conjugate(model.rest_world_rotation[b]);
-    const glm::dvec3 ts = pos - qs * model.rest_world_position[b];
-    const glm::dmat3 rs = glm::mat3_cast(qs);
-    p.skinning[0] = glm::dvec4(rs[0], 0.0);
-    p.skinning[1] = glm::dvec4(rs[1], 0.0);
-    p.skinning[2] = glm::dvec4(rs[2], 0.0);
-    p.skinning[3] = glm::dvec4(ts, 1.0);
-    p.skin_real = qs;
-    p.skin_dual = glm::dquat(0.0, 0.5 * ts.x, 0.5 * ts.y, 0.5 * ts.z) * qs;
-    // Angular velocity from the last two cycles: dq = q * conj(q_prev) = [cos(a/2), sin(a/2) n].
-    if (dt > 0.0) {
-      glm::dquat dq = world * glm::conjugate(prev);
-      if (dq.w < 0.0) dq = -dq;
-      const glm::dvec3 v(dq.x, dq.y, dq.z);
-      const double s2 = glm::dot(v, v);
-      double k;  // angle / sin(angle / 2)
-      if (s2 < 1e-4) {
-        k = 2.0 * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0);  // 2 asin(s)/s, series
-      } else {
-        const double s = std::sqrt(s2);
-        k = 2.0 * std::atan2(s, dq.w) / s;
-      }
-      p.angular_velocity = v * (k / dt);
-    } else {
-      p.angular_velocity = glm::dvec3(0.0);
-    }
-    p.flags = flags[b];
-  }
+  forward_kinematics(model, st);
+  compute_outputs(model, st, dt);
+  for (std::size_t b = 0; b < model.bone_count; ++b) st.bones[b].flags = flags[b];
   st.last_step_ns = now_ns;
   st.first = false;
   const bool degraded = cnt.stale_channels != 0 || cnt.faulted_channels != 0 || cnt.clamped_dofs != 0;

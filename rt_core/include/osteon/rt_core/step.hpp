@@ -62,6 +62,7 @@ struct PoseState {
   std::array<std::int64_t, kMaxDofs> dof_stale_since{};
   std::array<std::uint8_t, kMaxDofs> dof_stale{};
   std::array<glm::dquat, kMaxBones> local_rotation{};
+  std::array<glm::dquat, kMaxBones> previous_orientation{};  // last cycle's, for the velocity
   std::array<BonePose, kMaxBones> bones{};
   StepCounters counters;
   std::int64_t last_step_ns = 0;
@@ -83,6 +84,14 @@ enum class StepStatus : std::uint8_t {
 // no system calls; O(readings + channels + terms + bones).
 StepStatus step(const SkeletonModel& model, PoseState& state, std::span<const Reading> readings,
                 std::int64_t now_ns) noexcept;
+
+// The stages of step, usable alone (each noexcept, no allocation, O(bones)):
+// forward kinematics from state.dof (local rotations, world orientation and position of the
+// rotation centre) ...
+void forward_kinematics(const SkeletonModel& model, PoseState& state) noexcept;
+// ... and the derived outputs (matrices, skinning matrix and dual quaternion, angular velocity
+// over dt seconds; 0 for dt <= 0).
+void compute_outputs(const SkeletonModel& model, PoseState& state, double dt) noexcept;
 
 // The joint rotation (local, in the bone's frame) for DOF values q of joint j. noexcept.
 [[nodiscard]] glm::dquat joint_rotation(const JointDef& joint, const double* q) noexcept;

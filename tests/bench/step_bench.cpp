@@ -1,0 +1,211 @@
+// The cycle: step() on the built-in 13-bone mannequin and on a 64-bone, 128-channel model,
+// beside a naive baseline written the obvious way (per-cycle containers, world matrices
+// recomputed walking up the parents, libm trigonometry, glm::inverse every cycle).
+//   build/release/tests/bench/osteon_step_bench
+// Counters: ns/bone (mean), and for the *Latency benchmarks p99.99 and max of single steps.
+#include "../rt_core/test_model.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+
+namespace {
+
+std::unique_ptr<osteon::SkeletonModel> model64() {
+  // 64 bones: a root and 3 chains of 21, every bone with a joint cycling hinge / universal /
+  // ball, 128 DOFs, each fed by its own channel.
+  std::vector<osteon::BoneRest> bones;
+  osteon::RigConfig rig;
+  rig.source = "model64";
+  for (int i = 0; i < 64; ++i) {
+    osteon::BoneRest b;
+    b.name = "b" + std::to_string(i);
+    if (i > 0) b.parent = "b" + std::to_string(i <= 3 ? 0 : i - 3);
+    b.frame.centre = {0.1 * (i % 3), 0.05 * i, 0.0};
+    bones.push_back(b);
+  }
+  std::size_t ch = 0;
+  for (int i = 0; i < 64; ++i) {
+    osteon::JointConfig j;
+    j.bone = "b" + std::to_string(i);
+    const int dofs = i % 3 == 0 ? 1 : (i % 3 == 1 ? 2 : 3);
+    j.type = static_cast<osteon::JointType>(dofs);
+    if (dofs == 1) j.axes = {{1, 0, 0}};
+    if (dofs == 2) j.axes = {{0, 0, 1}, {1, 0, 0}};
+    if (ch + static_cast<std::size_t>(dofs) > osteon::kMaxChannels) {
+      j.type = osteon::JointType::hinge;
+      j.axes = {{1, 0, 0}};
+    }
+    for (int k = 0; k < static_cast<int>(j.type) && ch < osteon::kMaxChannels; ++k) {
+      rig.channels.push_back({"c" + std::to_string(ch), {}});
+      j.inputs.push_back({"c" + std::to_string(ch), static_cast<std::size_t>(k), 1.0});
+      ++ch;
+    }
+    rig.joints.push_back(j);
+  }
+  auto m = osteon::build_skeleton_model(bones, rig);
+  if (!m) throw std::runtime_error(m.error().message);
+  return std::make_unique<osteon::SkeletonModel>(std::move(*m));
+}
+
+const osteon::SkeletonModel& get_model(int bones) {
+  static auto m13 = osteon::test::builtin_model(0.01);
+  static auto m64 = model64();
+  return bones == 13 ? *m13 : *m64;
+}
+
+std::vector<osteon::Reading> readings_for(const osteon::SkeletonModel& m, int cycle, std::int64_t t) {
+  std::vector<osteon::Reading> r(m.channel_count);
+  for (std::size_t c = 0; c < m.channel_count; ++c)
+    r[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m.channels[c], 0.5 * std::sin(cycle * 1e-2 + static_cast<double>(c))), t};
+  return r;
+}
+
+// Pre-computed readings for 1024 cycles, so the loop measures step() only.
+struct Script {
+  std::vector<std::vector<osteon::Reading>> cycles;
+  explicit Script(const osteon::SkeletonModel& m) {
+    for (int i = 0; i < 1024; ++i) cycles.push_back(readings_for(m, i, 0));
+  }
+};
+
+void BM_Step(benchmark::State& state) {
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  Script script(m);
+  auto st = std::make_unique<osteon::PoseState>(m);
+  std::int64_t t = 0;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    t += 1'000'000;
+    auto& r = script.cycles[i++ & 1023];
+    for (auto& x : r) x.t_ns = t;
+    benchmark::DoNotOptimize(osteon::step(m, *st, r, t));
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// Forward kinematics alone (joint rotations from DOF values, then world orientations and
+// positions): the part comparable with ozz-animation's local-to-model job.
+void BM_StepForwardKinematicsOnly(benchmark::State& state) {
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  auto st = std::make_unique<osteon::PoseState>(m);
+  for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
+  for (auto _ : state) {
+    osteon::forward_kinematics(m, *st);
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// ---- the naive baseline ----------------------------------------------------------------
+
+struct NaiveOut {
+  std::vector<glm::dmat4> world;
+  std::vector<glm::dmat4> skinning;
+  std::vector<glm::dquat> orientation;
+};
+
+NaiveOut naive_step(const osteon::SkeletonModel& m, const std::vector<osteon::Reading>& readings,
+                    std::map<std::string, double>& last_raw) {
+  std::map<std::string, double> angle;  // per-cycle containers, looked up by name
+  for (const auto& r : readings) {
+    const auto& name = m.channel_names[r.channel];
+    const auto& c = m.channels[r.channel];
+    double raw = r.value;
+    last_raw[name] = raw;
+    angle[name] = c.direction * 2.0 * std::numbers::pi * (raw - c.zero_offset) / (c.counts_per_rev * c.gear_ratio);
+  }
+  std::vector<double> dof(m.dof_count, 0.0);
+  for (std::size_t t = 0; t < m.term_count; ++t)
+    dof[m.terms[t].dof] += m.terms[t].gain * angle[m.channel_names[m.terms[t].channel]];
+  std::vector<glm::dmat4> local(m.bone_count);
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    glm::dmat4 l = glm::mat4_cast(m.rest_local_rotation[b]);
+    l[3] = glm::dvec4(m.rest_local_position[b], 1.0);
+    if (m.joint_of_bone[b] >= 0) {
+      const auto& j = m.joints[static_cast<std::size_t>(m.joint_of_bone[b])];
+      for (std::size_t k = 0; k < j.dofs; ++k) {
+        const double v = std::clamp(dof[j.first_dof + k], j.lower[k], j.upper[k]);
+        l = glm::rotate(l, v - j.neutral[k], j.axes[k]);
+      }
+    }
+    local[b] = l;
+  }
+  NaiveOut out;
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    glm::dmat4 w = local[b];
+    for (int p = m.parent[b]; p >= 0; p = m.parent[static_cast<std::size_t>(p)]) w = local[static_cast<std::size_t>(p)] * w;
+    out.world.push_back(w);
+    glm::dmat4 rest = glm::mat4_cast(m.rest_world_rotation[b]);
+    rest[3] = glm::dvec4(m.rest_world_position[b], 1.0);
+    out.skinning.push_back(w * glm::inverse(rest));
+    out.orientation.push_back(glm::quat_cast(glm::dmat3(w)));
+  }
+  return out;
+}
+
+void BM_Naive(benchmark::State& state) {
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  Script script(m);
+  std::map<std::string, double> last_raw;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    auto out = naive_step(m, script.cycles[i++ & 1023], last_raw);
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// Worst case: every single step timed over a long run; reports p99.99 and max (ns).
+template <bool kNaive>
+void latency(benchmark::State& state) {
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  Script script(m);
+  auto st = std::make_unique<osteon::PoseState>(m);
+  std::map<std::string, double> last_raw;
+  constexpr int kSteps = 200'000;
+  std::vector<double> ns(kSteps);
+  for (auto _ : state) {
+    std::int64_t t = 0;
+    for (int i = 0; i < kSteps; ++i) {
+      t += 1'000'000;
+      auto& r = script.cycles[static_cast<std::size_t>(i) & 1023];
+      const auto a = std::chrono::steady_clock::now();
+      if constexpr (kNaive) {
+        auto out = naive_step(m, r, last_raw);
+        benchmark::DoNotOptimize(out);
+      } else {
+        for (auto& x : r) x.t_ns = t;
+        benchmark::DoNotOptimize(osteon::step(m, *st, r, t));
+      }
+      const auto b = std::chrono::steady_clock::now();
+      ns[static_cast<std::size_t>(i)] = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(b - a).count());
+    }
+  }
+  std::vector<double> sorted = ns;
+  std::sort(sorted.begin(), sorted.end());
+  double mean = 0;
+  for (double x : ns) mean += x;
+  state.counters["mean_ns"] = mean / kSteps;
+  state.counters["p50_ns"] = sorted[kSteps / 2];
+  state.counters["p99.99_ns"] = sorted[static_cast<std::size_t>(kSteps * 0.9999)];
+  state.counters["max_ns"] = sorted.back();
+}
+void BM_StepLatency(benchmark::State& s) { latency<false>(s); }
+void BM_NaiveLatency(benchmark::State& s) { latency<true>(s); }
+
+BENCHMARK(BM_Step)->Arg(13)->Arg(64);
+BENCHMARK(BM_Naive)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepForwardKinematicsOnly)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_NaiveLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
