@@ -39,6 +39,7 @@ endif()
 
 add_subdirectory(rt_core)
 add_subdirectory(anatomy)
+add_subdirectory(drivers)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)
 endif()
