@@ -15,6 +15,7 @@ option(OSTEON_BUILD_TESTS "Build the unit tests" ON)
 option(OSTEON_BUILD_BENCHMARKS "Build the benchmarks (Google Benchmark)" ON)
 option(OSTEON_BUILD_APPS "Build the osteon executable" ON)
 option(OSTEON_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (dev and CI presets)" OFF)
+option(OSTEON_BUILD_FUZZERS "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 option(OSTEON_SANITIZE "Semicolon list of sanitizers to enable (address;undefined, thread)" "")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -42,6 +43,10 @@ add_subdirectory(anatomy)
 add_subdirectory(drivers)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)
+endif()
+
+if(OSTEON_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(OSTEON_BUILD_TESTS OR OSTEON_BUILD_BENCHMARKS)

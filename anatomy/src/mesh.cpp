@@ -179,6 +179,11 @@ Result<Mesh> load_with_assimp(const std::filesystem::path& path) {
 
 Result<Mesh> load_mesh(const std::filesystem::path& path) {
   const std::string ext = lower_extension(path);
+  std::error_code ec;
+  // Refuse devices, FIFOs and folders up front: /dev/zero or a pipe named in a manifest must
+  // not hang the loader.
+  if (!std::filesystem::is_regular_file(path, ec))
+    return fail(ErrorKind::io, fmt::format("{}: cannot read mesh file (missing, or not a regular file)", path.string()));
   Result<Mesh> mesh;
   if (ext == ".obj") {
     mesh = load_obj(path);

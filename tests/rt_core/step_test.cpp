@@ -224,20 +224,26 @@ TEST(Step, AngularVelocityOfAKneeTurningAtAConstantRate) {
   EXPECT_NEAR(glm::length(st.bones[thigh].angular_velocity), 0.0, 1e-12);
 }
 
+#ifdef OSTEON_SANITIZED
+constexpr int kDriftCycles = 100'000;  // sanitizer builds are ~50x slower; native runs do 1,000,000
+#else
+constexpr int kDriftCycles = 1'000'000;
+#endif
+
 TEST(Step, NoDriftOverAMillionCycles) {
   auto m = builtin_model(0.01);
   osteon::PoseState st(*m);
   Driver d{*m, {}};
   std::vector<double> a(m->channel_count, 0.0);
-  for (int cycle = 1; cycle <= 1'000'000; ++cycle) {
+  for (int cycle = 1; cycle <= kDriftCycles; ++cycle) {
     const std::int64_t t = static_cast<std::int64_t>(cycle) * 1'000'000;
     for (std::size_t c = 0; c < m->channel_count; ++c) a[c] = 0.8 * std::sin(cycle * 1e-3 * (1.0 + 0.1 * static_cast<double>(c)));
-    if (cycle > 995'000) std::fill(a.begin(), a.end(), 0.0);  // back to rest (filters settle)
+    if (cycle > kDriftCycles - 5000) std::fill(a.begin(), a.end(), 0.0);  // back to rest (filters settle)
     d.set(a, t);
     osteon::step(*m, st, d.readings, t);
   }
   expect_pose_is_rest(*m, st, 1e-11);
-  EXPECT_EQ(st.counters.cycles, 1'000'000u);
+  EXPECT_EQ(st.counters.cycles, static_cast<std::uint64_t>(kDriftCycles));
 }
 
 TEST(Step, LimitsClampAndFlag) {
