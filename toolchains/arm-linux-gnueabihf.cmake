@@ -1,0 +1,38 @@
+# Cross build for 32-bit ARM Linux, hard-float (armhf, ARMv7) with Debian 12's cross compiler (g++-12-arm-linux-gnueabihf) and the
+# target's libraries from Debian multiarch (dpkg architecture armhf): bash .ci/install-deps --cross.
+# Self-contained: pass only
+#   cmake -S . -B build/x -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-linux-gnueabihf.cmake   (or cmake --preset cross-armhf)
+# Target binaries run through qemu-user (the build machines have no binfmt_misc), so ctest and
+# gtest_discover_tests work as natively.
+set(CMAKE_SYSTEM_NAME Linux)
+set(CMAKE_SYSTEM_PROCESSOR arm)   # Debian's DEB_HOST_GNU_CPU for armhf
+set(CMAKE_LIBRARY_ARCHITECTURE arm-linux-gnueabihf)
+
+set(CMAKE_C_COMPILER arm-linux-gnueabihf-gcc-12)
+set(CMAKE_CXX_COMPILER arm-linux-gnueabihf-g++-12)
+
+# No sysroot: Debian's cross gcc already searches /usr/include and /usr/lib/arm-linux-gnueabihf, where multiarch
+# puts the target's libraries. CMake must search the host's prefixes too (BOTH): with ONLY, glm's
+# architecture-independent package config in /usr/share/cmake is not found. Which architecture's
+# package configs find_package(... CONFIG) picks is decided by CMAKE_LIBRARY_ARCHITECTURE above:
+# <prefix>/lib/arm-linux-gnueabihf/cmake/<name> is searched, never /usr/lib/x86_64-linux-gnu/cmake. Debian's
+# configs for fmt, tinyobjloader, assimp (+ draco), GTest and benchmark are built on the target
+# architecture and name only /usr/lib/arm-linux-gnueabihf paths (assimp bakes in absolute paths to libz.so and
+# librt.a, but they are the target's own), so nothing needs patching here.
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY BOTH)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
+
+# pkg-config sees only the target's .pc files (else it would hand out x86-64 libraries).
+set(ENV{PKG_CONFIG_LIBDIR} "/usr/lib/arm-linux-gnueabihf/pkgconfig:/usr/share/pkgconfig")
+set(ENV{PKG_CONFIG_PATH} "")
+set(ENV{PKG_CONFIG_SYSROOT_DIR} "")
+
+# Run target binaries (tests, gtest_discover_tests, the CLI tests' osteon) under qemu-user. With
+# libc6:armhf installed, plain qemu-arm finds the multiarch loader and libc; no -L needed.
+if(EXISTS /usr/bin/qemu-arm)
+  set(CMAKE_CROSSCOMPILING_EMULATOR /usr/bin/qemu-arm)
+else()
+  set(CMAKE_CROSSCOMPILING_EMULATOR qemu-arm)
+endif()
