@@ -16,9 +16,16 @@ struct Outcome {
   std::string err;
 };
 
+// In a cross build the osteon executable is a target binary: it runs through the emulator
+// (CMAKE_CROSSCOMPILING_EMULATOR, e.g. qemu-aarch64), empty natively.
+std::string osteon_command() {
+  const std::string emulator = OSTEON_EMULATOR;
+  return emulator.empty() ? std::string(OSTEON_EXE) : emulator + " " + OSTEON_EXE;
+}
+
 Outcome run(const std::string& args, const TempDir& dir) {
   const auto err_file = dir.path() / "stderr.txt";
-  const std::string cmd = std::string(OSTEON_EXE) + " " + args + " 2>" + err_file.string();
+  const std::string cmd = osteon_command() + " " + args + " 2>" + err_file.string();
   Outcome r;
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;
