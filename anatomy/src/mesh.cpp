@@ -31,6 +31,8 @@ bool read_whole_file(const std::filesystem::path& path, std::string& out) {
   in.seekg(0, std::ios::end);
   const auto size = in.tellg();
   if (size < 0) return false;
+  // 32-bit size_t (armhf): a file larger than the address space cannot be held.
+  if (static_cast<std::uintmax_t>(size) > out.max_size()) return false;
   out.resize(static_cast<std::size_t>(size));
   in.seekg(0, std::ios::beg);
   in.read(out.data(), static_cast<std::streamsize>(out.size()));

@@ -16,6 +16,9 @@ struct KeyHash {
     std::uint64_t h = a * 0x9E3779B97F4A7C15ull;
     h ^= b + 0x7F4A7C159E3779B9ull + (h << 6) + (h >> 2);
     h ^= c + 0x94D049BB133111EBull + (h << 6) + (h >> 2);
+    // 32-bit size_t (armhf): fold the high half in, else short mantissas (integers, halves)
+    // would all hash to their all-zero low 32 bits.
+    if constexpr (sizeof(std::size_t) < sizeof(std::uint64_t)) h ^= h >> 32;
     return static_cast<std::size_t>(h);
   }
 };
@@ -69,7 +72,7 @@ RepairResult repair_misregistered(const Mesh& mesh, const RepairOptions& options
   std::sort(edges.begin(), edges.end());
   edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   std::vector<std::size_t> start(m + 1, 0);
-  for (const auto e : edges) ++start[(e >> 32) + 1];
+  for (const auto e : edges) ++start[static_cast<std::size_t>(e >> 32) + 1];  // a 32-bit vertex id
   for (std::size_t k = 0; k < m; ++k) start[k + 1] += start[k];
 
   auto neighbours = [&](std::size_t v) {

@@ -64,7 +64,7 @@ void BM_ReadFileOnly(benchmark::State& state, bool obj) {
   for (auto _ : state) {
     for (const auto& p : {mesh_file(manifest), manifest}) {
       std::ifstream in(p, std::ios::binary);
-      std::string bytes(std::filesystem::file_size(p), '\0');
+      std::string bytes(static_cast<std::size_t>(std::filesystem::file_size(p)), '\0');
       in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
       benchmark::DoNotOptimize(bytes.data());
     }
