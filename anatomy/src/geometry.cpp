@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace osteon {
@@ -106,11 +107,13 @@ int refine_geometric(std::span<const glm::dvec3> q, std::span<const double> w, g
   for (; it < 200; ++it) {
     double jtj[4][4] = {};
     double jtr[4] = {};
+    double lever = 0.0;  // sum of w |q - c|^2, for the cost's rounding noise below
     for (std::size_t i = 0; i < q.size(); ++i) {
       if (w[i] == 0.0) continue;
       const glm::dvec3 d = q[i] - c;
       const double len = glm::length(d);
       if (len == 0.0) continue;
+      lever += w[i] * len * len;
       const double res = len - r;
       const double j[4] = {-d.x / len, -d.y / len, -d.z / len, -1.0};
       for (int a = 0; a < 4; ++a) {
@@ -118,6 +121,13 @@ int refine_geometric(std::span<const glm::dvec3> q, std::span<const double> w, g
         for (int b = 0; b < 4; ++b) jtj[a][b] += w[i] * j[a] * j[b];
       }
     }
+    // Near the optimum a Gauss-Newton step changes the cost by less than the cost's own
+    // rounding noise (each residual carries an error of about eps |q - c|, so the sum carries
+    // about 2 eps sqrt(f * lever)). Comparing nf with f there is a coin toss that depends on the
+    // platform's rounding (aarch64 contracts a*b+c into FMA, x86-64 does not): a step whose cost
+    // is within that noise is accepted, and convergence is judged by the step's size instead.
+    const double noise = 16.0 * std::numeric_limits<double>::epsilon() * std::sqrt(f * lever);
+    const double tiny_step = 1e-13 * (1.0 + glm::length(c) + std::abs(r));
     bool improved = false;
     for (int attempt = 0; attempt < 30 && !improved; ++attempt) {
       double a[4][4];
@@ -137,17 +147,16 @@ int refine_geometric(std::span<const glm::dvec3> q, std::span<const double> w, g
       const double nf = cost(nc, nr);
       const double step_norm = std::sqrt(step[0] * step[0] + step[1] * step[1] +
                                          step[2] * step[2] + step[3] * step[3]);
-      if (nf <= f) {
-        const bool tiny = step_norm < 1e-15 || (f - nf) <= 1e-30 + 1e-16 * f;
+      if (nf <= f + noise) {
         c = nc;
         r = nr;
         f = nf;
         lambda = std::max(lambda * 0.1, 1e-12);
         improved = true;
-        if (tiny) return it + 1;
+        if (step_norm < tiny_step) return it + 1;
       } else {
         lambda *= 10.0;
-        if (step_norm < 1e-15) return it + 1;
+        if (step_norm < tiny_step) return it + 1;
       }
     }
     if (!improved) break;
