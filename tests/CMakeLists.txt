@@ -30,6 +30,14 @@ if(OSTEON_BUILD_TESTS)
             anatomy/robust_test.cpp anatomy/opensim_test.cpp
     LIBS osteon::anatomy fmt::fmt LABELS unit)
   target_compile_definitions(osteon_anatomy_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  osteon_add_test(osteon_drivers_tests
+    SOURCES drivers/socketcan_test.cpp drivers/hid_test.cpp drivers/gpio_test.cpp
+            drivers/mock_transports_test.cpp
+    LIBS osteon::drivers osteon::hil_mocks LABELS unit)
+  # Its own executable: it replaces the global operator new / delete.
+  osteon_add_test(osteon_drivers_alloc_tests SOURCES drivers/alloc_test.cpp
+    LIBS osteon::drivers osteon::hil_mocks LABELS unit)
+  target_compile_options(osteon_drivers_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   if(OSTEON_BUILD_APPS)
     add_subdirectory(cli)
   endif()
