@@ -7,7 +7,10 @@
 // through an atomic pointer: receive() takes no lock and never waits for the thread.
 //
 // States: up (device open) -> down (lost; reconnecting) -> up (counters().reconnects + 1).
-// Destruction stops and joins the reconnect thread, then closes whatever device is open.
+// Destruction stops and joins the reconnect thread, then closes whatever device is open (it waits
+// for an open() in progress to return).
+// hidapi 0.13's hidraw hid_read_timeout does a poll() and a read(); on the loss path only, it
+// stores its error text (a C malloc inside hidapi, once per unplug, not on the steady path).
 #include "osteon/drivers/atomic_counters.hpp"
 #include "osteon/drivers/transport.hpp"
 #include "osteon/rt_core/error.hpp"

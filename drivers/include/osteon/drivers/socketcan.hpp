@@ -11,6 +11,8 @@
 // `recheck_interval_ns` and returns to up when it is set again or when a frame arrives. If the
 // interface disappears (ENODEV: a USB adapter unplugged) the kernel unbinds the socket and forgets
 // its filters; receive() then re-applies the filters and rebinds, rate-limited the same way.
+// Caveat: that rebind (setsockopt + bind) takes the kernel's rtnl lock, so on this rare recovery
+// path a receive() can wait briefly in the kernel; the steady path and the down/up path do not.
 //
 // Timestamps: the kernel stamps each frame with CLOCK_REALTIME (SO_TIMESTAMPNS). They are
 // converted to CLOCK_MONOTONIC by adding (monotonic - realtime) sampled at open and re-sampled
