@@ -27,8 +27,8 @@ if(OSTEON_BUILD_TESTS)
   osteon_add_test(osteon_anatomy_tests
     SOURCES anatomy/mesh_test.cpp anatomy/manifest_test.cpp anatomy/recipe_test.cpp
             anatomy/geometry_test.cpp anatomy/frames_test.cpp anatomy/generator_test.cpp
-            anatomy/robust_test.cpp anatomy/opensim_test.cpp
-    LIBS osteon::anatomy fmt::fmt LABELS unit)
+            anatomy/robust_test.cpp anatomy/opensim_test.cpp anatomy/fuzz_regression_test.cpp
+    LIBS osteon::anatomy osteon::rt_core fmt::fmt LABELS unit)
   target_compile_definitions(osteon_anatomy_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   osteon_add_test(osteon_drivers_tests
     SOURCES drivers/socketcan_test.cpp drivers/hid_test.cpp drivers/gpio_test.cpp

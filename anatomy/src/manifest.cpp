@@ -39,12 +39,13 @@ Result<void> validate_regions(Anatomy& anatomy) {
   return {};
 }
 
-Result<Anatomy> parse_anatomy(std::string_view text, const std::string& source,
-                              const std::filesystem::path& base_dir) {
+namespace {
+Result<Anatomy> parse_anatomy_impl(std::string_view text, const std::string& source,
+                                   const std::filesystem::path& base_dir) {
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for number overflow
     return fail(ErrorKind::parse, fmt::format("{}: malformed JSON: {}", source, e.what()));
   }
   if (!doc.is_object()) return fail(ErrorKind::parse, fmt::format("{}: manifest must be a JSON object", source));
@@ -110,6 +111,17 @@ Result<Anatomy> parse_anatomy(std::string_view text, const std::string& source,
   }
   if (auto ok = validate_regions(anatomy); !ok) return std::unexpected(ok.error());
   return anatomy;
+}
+
+}  // namespace
+
+Result<Anatomy> parse_anatomy(std::string_view text, const std::string& source,
+                              const std::filesystem::path& base_dir) {
+  try {
+    return parse_anatomy_impl(text, source, base_dir);
+  } catch (const json::exception& e) {  // a type the checks above did not anticipate
+    return fail(ErrorKind::invalid, fmt::format("{}: {}", source, e.what()));
+  }
 }
 
 Result<Anatomy> load_anatomy(const std::filesystem::path& path) {

@@ -132,10 +132,92 @@ Result<Mesh> load_obj(const std::filesystem::path& path) {
   return mesh;
 }
 
+// assimp 5.2's PLY reader loops forever on some malformed headers (found by the fuzzer:
+// tests/fuzz/regressions/) and allocates whatever a header's element counts say. So the header
+// is checked first: known keywords and types only, an end_header line, and element counts that
+// the file's size can hold. The body itself is left to assimp.
+Result<void> check_ply_header(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(65536, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const auto file_size = std::filesystem::file_size(path);
+  auto bad = [&](std::size_t line, std::string_view what) {
+    return fail(ErrorKind::parse, fmt::format("{}:{}: malformed PLY header: {}", path.string(), line, what));
+  };
+  auto type_size = [](std::string_view t) -> int {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
+    if (t == "double" || t == "float64") return 8;
+    return 0;
+  };
+  std::istringstream lines(head);
+  std::string line;
+  std::size_t n = 0;
+  bool binary = false, ended = false;
+  std::uint64_t min_body = 0, elem_count = 0, elem_bytes = 0;
+  while (std::getline(lines, line)) {
+    ++n;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string kw;
+    ls >> kw;
+    if (n == 1) {
+      if (kw != "ply") return bad(n, "the first line must be 'ply'");
+      continue;
+    }
+    if (kw == "comment" || kw == "obj_info" || kw.empty()) continue;
+    if (kw == "format") {
+      std::string f, v;
+      ls >> f >> v;
+      if (f != "ascii" && f != "binary_little_endian" && f != "binary_big_endian") return bad(n, "unknown format");
+      binary = f != "ascii";
+    } else if (kw == "element") {
+      min_body += elem_count * elem_bytes;
+      std::string name;
+      long long count = -1;
+      ls >> name >> count;
+      if (name.empty() || count < 0 || count > 0x7FFFFFFF) return bad(n, "element needs a name and a count");
+      elem_count = static_cast<std::uint64_t>(count);
+      elem_bytes = 0;
+    } else if (kw == "property") {
+      std::string t;
+      ls >> t;
+      if (t == "list") {
+        std::string ct, it, name;
+        ls >> ct >> it >> name;
+        if (type_size(ct) == 0 || type_size(it) == 0 || name.empty()) return bad(n, "unknown list property types");
+        elem_bytes += binary ? static_cast<std::uint64_t>(type_size(ct)) : 2;
+      } else {
+        std::string name;
+        ls >> name;
+        if (type_size(t) == 0 || name.empty()) return bad(n, fmt::format("unknown property type '{}'", t));
+        elem_bytes += binary ? static_cast<std::uint64_t>(type_size(t)) : 2;
+      }
+    } else if (kw == "end_header") {
+      ended = true;
+      break;
+    } else {
+      return bad(n, fmt::format("unknown keyword '{}'", kw.substr(0, 40)));
+    }
+  }
+  if (!ended) return bad(n, "no end_header line in the first 64 KiB");
+  min_body += elem_count * elem_bytes;
+  if (min_body > file_size)
+    return fail(ErrorKind::parse, fmt::format("{}: PLY header declares more data ({} bytes at least) than the file "
+                                              "holds ({} bytes): truncated?",
+                                              path.string(), min_body, file_size));
+  return {};
+}
+
 Result<Mesh> load_with_assimp(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     return fail(ErrorKind::io, fmt::format("{}: cannot read mesh file", path.string()));
+  if (lower_extension(path) == ".ply") {
+    if (auto ok = check_ply_header(path); !ok) return std::unexpected(ok.error());
+  }
   Assimp::Importer importer;
   // No post-processing flags: vertices stay exactly as stored, nothing is joined or sorted.
   const aiScene* scene = importer.ReadFile(path.string(), 0);
@@ -181,6 +263,10 @@ Result<Mesh> load_with_assimp(const std::filesystem::path& path) {
 
 Result<Mesh> load_mesh(const std::filesystem::path& path) {
   const std::string ext = lower_extension(path);
+  if (ext != ".obj" && ext != ".ply" && ext != ".stl") {
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: unsupported mesh format '{}' (expected .obj, .ply or .stl)", path.string(), ext));
+  }
   std::error_code ec;
   // Refuse devices, FIFOs and folders up front: /dev/zero or a pipe named in a manifest must
   // not hang the loader.

@@ -273,7 +273,7 @@ Result<Recipe> parse_recipe(std::string_view text, const std::string& source) {
   json doc;
   try {
     doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for number overflow
     return fail(ErrorKind::parse, fmt::format("{}: malformed JSON: {}", source, e.what()));
   }
   try {
