@@ -1,0 +1,15 @@
+# osteon::hil_mocks: in-process stand-ins for the mannequin's devices (hardware-in-the-loop
+# tests without hardware). They speak the same frames as the real devices.
+add_library(osteon_hil_mocks src/cia406_node.cpp)
+add_library(osteon::hil_mocks ALIAS osteon_hil_mocks)
+set_target_properties(osteon_hil_mocks PROPERTIES EXPORT_NAME hil_mocks OUTPUT_NAME osteon_hil_mocks
+  POSITION_INDEPENDENT_CODE ON)
+target_include_directories(osteon_hil_mocks PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(osteon_hil_mocks PUBLIC osteon::firmware_bridge osteon::drivers)
+target_compile_features(osteon_hil_mocks PUBLIC cxx_std_23)
+osteon_target_warnings(osteon_hil_mocks)
+install(TARGETS osteon_hil_mocks EXPORT osteonTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
