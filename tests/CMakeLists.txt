@@ -39,3 +39,18 @@ endif()
 if(OSTEON_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+if(OSTEON_BUILD_TESTS)
+  # firmware_bridge: test names contain Dbc, Hid, Quadrature, Can (ctest -R <group>).
+  osteon_add_test(osteon_firmware_bridge_tests
+    SOURCES firmware_bridge/dbc_test.cpp firmware_bridge/can_decoder_test.cpp
+            firmware_bridge/reference_protocol_test.cpp firmware_bridge/hid_test.cpp
+            firmware_bridge/quadrature_test.cpp firmware_bridge/cia406_test.cpp
+    LIBS osteon::firmware_bridge osteon::hil_mocks LABELS unit)
+  target_compile_definitions(osteon_firmware_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # Its own executable: it replaces the global operator new / delete.
+  osteon_add_test(osteon_firmware_bridge_alloc_tests SOURCES firmware_bridge/alloc_test.cpp
+    LIBS osteon::firmware_bridge osteon::hil_mocks LABELS unit)
+  target_compile_definitions(osteon_firmware_bridge_alloc_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_options(osteon_firmware_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
+endif()

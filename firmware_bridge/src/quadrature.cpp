@@ -83,18 +83,20 @@ double QuadratureDecoder::velocity(std::int64_t now_ns) const noexcept {
   const auto size = static_cast<unsigned>(t_ring_.size());
   const std::int64_t t_last = t_ring_[ring_head_];
   if (now_ns - t_last > cfg_.velocity_timeout_ns) return 0.0;
-  const unsigned span = std::min(cfg_.velocity_edges, ring_n_ - 1);
-  // Only the edges since the last reversal count: walk back while the direction holds.
-  unsigned used = 0;
+  // The run of newest edges in one direction; the interval that crosses a reversal is not a
+  // speed. With the whole ring in one direction its oldest edge starts the timing too.
+  unsigned run = 0;
   std::int64_t dir = 0;
-  for (unsigned k = 0; k < span; ++k) {
+  for (unsigned k = 0; k + 1 < ring_n_; ++k) {
     const unsigned i = (ring_head_ + size - k) % size;
     const unsigned j = (i + size - 1) % size;
     const std::int64_t d = c_ring_[i] - c_ring_[j];
-    if (dir == 0) dir = d;
+    if (k == 0) dir = d;
     if (d != dir) break;
-    ++used;
+    ++run;
   }
+  const unsigned intervals = run == ring_n_ - 1 ? run : (run == 0 ? 0 : run - 1);
+  const unsigned used = std::min(cfg_.velocity_edges, intervals);
   if (used == 0 || dir == 0) return 0.0;
   const unsigned first = (ring_head_ + size - used) % size;
   const double dc = static_cast<double>(c_ring_[ring_head_] - c_ring_[first]);

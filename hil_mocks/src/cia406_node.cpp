@@ -3,7 +3,7 @@
 namespace osteon::mocks {
 
 bool MockCia406Node::receive(const CanFrame& frame) noexcept {
-  if (frame.id != 0x000 || frame.len < 2) return false;
+  if (!booted_ || frame.id != 0x000 || frame.len < 2) return false;  // not on the bus before boot-up
   const std::uint8_t node = frame.data[1];
   if (node != 0 && node != cfg_.node_id) return false;
   switch (frame.data[0]) {

@@ -24,7 +24,8 @@ class MockCia406Node {
   explicit MockCia406Node(const MockCia406Config& config) noexcept : cfg_(config) {}
 
   void set_position(std::uint32_t position) noexcept { position_ = position; }
-  // A frame from the bus (NMT commands are id 0x000). Returns true if the node acted on it.
+  // A frame from the bus (NMT commands are id 0x000). Returns true if the node acted on it;
+  // before its boot-up message (the first poll) the node is not on the bus and ignores it.
   bool receive(const CanFrame& frame) noexcept;
   // Frames due at now_ns (boot-up first, then heartbeats and PDOs), into out; returns how many.
   std::size_t poll(std::int64_t now_ns, std::span<CanFrame> out) noexcept;
