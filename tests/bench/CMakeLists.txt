@@ -6,3 +6,8 @@ osteon_target_warnings(osteon_frames_bench)
 add_executable(osteon_step_bench step_bench.cpp)
 target_link_libraries(osteon_step_bench PRIVATE osteon::rt_core osteon::anatomy benchmark::benchmark GTest::gtest)
 osteon_target_warnings(osteon_step_bench)
+
+add_executable(osteon_decode_bench decode_bench.cpp)
+target_link_libraries(osteon_decode_bench PRIVATE osteon::firmware_bridge benchmark::benchmark)
+target_compile_definitions(osteon_decode_bench PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+osteon_target_warnings(osteon_decode_bench)
