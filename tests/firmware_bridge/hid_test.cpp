@@ -79,6 +79,7 @@ TEST(HidMap, TheDescriptorDescribesTheReportLength) {
   EXPECT_EQ(desc[0], 0x06);
   EXPECT_EQ(desc[2], 0xFF);  // usage page 0xFF00
   EXPECT_EQ(desc.back(), 0xC0);
+  EXPECT_EQ(desc.size(), 56u);
 }
 
 constexpr const char* kMap = R"(format = "osteon-hid-map/1"
