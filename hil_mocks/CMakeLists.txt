@@ -1,14 +1,14 @@
 # osteon::hil_mocks: in-process stand-ins for the mannequin's devices (hardware-in-the-loop
 # tests without hardware): mock transports (CAN bus, HID device, GPIO lines) with fault
 # injection, implementing the osteon::drivers interfaces, and a CiA 406 encoder node.
-add_library(osteon_hil_mocks src/mock_transports.cpp src/cia406_node.cpp)
+add_library(osteon_hil_mocks src/mock_transports.cpp src/cia406_node.cpp src/mock_mannequin.cpp)
 add_library(osteon::hil_mocks ALIAS osteon_hil_mocks)
 set_target_properties(osteon_hil_mocks PROPERTIES EXPORT_NAME hil_mocks OUTPUT_NAME osteon_hil_mocks
   POSITION_INDEPENDENT_CODE ON)
 target_include_directories(osteon_hil_mocks PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(osteon_hil_mocks PUBLIC osteon::firmware_bridge osteon::drivers)
+target_link_libraries(osteon_hil_mocks PUBLIC osteon::firmware_bridge osteon::drivers osteon::rt_core PRIVATE fmt::fmt)
 target_compile_features(osteon_hil_mocks PUBLIC cxx_std_23)
 osteon_target_warnings(osteon_hil_mocks)
 install(TARGETS osteon_hil_mocks EXPORT osteonTargets
