@@ -1,7 +1,8 @@
 # osteon::hil_mocks: in-process stand-ins for the mannequin's devices (hardware-in-the-loop
 # tests without hardware): mock transports (CAN bus, HID device, GPIO lines) with fault
 # injection, implementing the osteon::drivers interfaces, and a CiA 406 encoder node.
-add_library(osteon_hil_mocks src/mock_transports.cpp src/cia406_node.cpp src/mock_mannequin.cpp)
+add_library(osteon_hil_mocks src/mock_transports.cpp src/cia406_node.cpp src/mock_mannequin.cpp
+  src/kernel_endpoints.cpp)
 add_library(osteon::hil_mocks ALIAS osteon_hil_mocks)
 set_target_properties(osteon_hil_mocks PROPERTIES EXPORT_NAME hil_mocks OUTPUT_NAME osteon_hil_mocks
   POSITION_INDEPENDENT_CODE ON)

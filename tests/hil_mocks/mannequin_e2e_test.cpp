@@ -3,6 +3,8 @@
 // injected fault is detected, counted and survived.
 #include "mannequin_bench.hpp"
 
+#include <osteon/hil_mocks/kernel_endpoints.hpp>
+
 namespace {
 using osteon::test::MannequinBench;
 using osteon::test::Transport;
@@ -199,6 +201,22 @@ TEST(MannequinFaultsGpio, QuadratureGlitchesAreCountedAsIllegalTransitions) {
   run(b, 301, 302);
   EXPECT_EQ(b.quad->counters().illegal, 2u);
   expect_pose_finite_and_rigid(b);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(MannequinKernelEndpoints, OpenFailsCleanlyWithoutUhidOrGpioSim) {
+  // The build hosts have neither; the HIL VM has both and drives them for real.
+  if (std::filesystem::exists("/dev/uhid") || std::filesystem::exists("/sys/kernel/config/gpio-sim"))
+    GTEST_SKIP() << "this kernel has uhid or gpio-sim: the HIL suite covers them";
+  auto u = osteon::mocks::UhidDevice::open({});
+  ASSERT_FALSE(u);
+  EXPECT_NE(u.error().message.find("/dev/uhid"), std::string::npos);
+  auto g = osteon::mocks::GpioSimChip::create("osteon-test", 3);
+  ASSERT_FALSE(g);
+  EXPECT_NE(g.error().message.find("gpio-sim"), std::string::npos);
 }
 
 }  // namespace
