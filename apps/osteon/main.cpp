@@ -1,10 +1,20 @@
 // osteon: the command line. Subcommands:
+//   osteon demo [--seconds N]                  the built-in mannequin, walking, in process
+//   osteon run CONFIG [--seconds N]            the loop on a mannequin config
+//   osteon check CONFIG                        validate a config without touching hardware
+//   osteon calibrate CONFIG --zero             capture the current pose as zero, write the file
 //   osteon frames ANATOMY.json [--recipe FILE] [--robust] [-o OUT.json]
 //   osteon frames --builtin [...]
 //   osteon generate -o DIR [--vertices N] [--format obj|ply|stl] [--jitter M] [--seed S]
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
+#include "bridge.hpp"
+
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
+
+#include <csignal>
+#include <thread>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -71,6 +81,91 @@ int run_frames(const FramesArgs& a) {
   return 0;
 }
 
+std::atomic<bool> g_stop{false};
+std::atomic<bool> g_reload{false};
+extern "C" void on_signal(int sig) {
+  if (sig == SIGHUP) {
+    g_reload.store(true);
+  } else {
+    g_stop.store(true);
+  }
+}
+
+std::string fmt_ns(std::int64_t ns) {
+  if (ns < 10'000) return fmt::format("{} ns", ns);
+  if (ns < 10'000'000) return fmt::format("{:.1f} us", static_cast<double>(ns) / 1e3);
+  return fmt::format("{:.1f} ms", static_cast<double>(ns) / 1e6);
+}
+
+struct RunArgs {
+  double seconds = 0.0;
+  bool quiet = false;
+};
+
+// Runs the loop on its own thread; this thread shows the status, handles signals, and prints
+// the summary with the wake-up latency histogram at the end.
+int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
+  auto state = std::make_unique<osteon::PoseState>(*m.model);
+  osteon::bridge::LoopStats stats;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGHUP, on_signal);
+  const std::uint64_t max_cycles =
+      a.seconds > 0 ? static_cast<std::uint64_t>(std::llround(a.seconds * m.loop.rate_hz)) : 0;
+  fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
+             m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
+  for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
+  std::atomic<bool> done{false};
+  std::thread rt([&] {
+    osteon::bridge::run_loop(m, *state, m.loop, {}, stats, g_stop, max_cycles);
+    done.store(true);
+  });
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  std::uint64_t last_cycles = 0;
+  auto last = std::chrono::steady_clock::now();
+  while (!done.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (g_reload.exchange(false)) {
+      auto ok = osteon::bridge::reload_calibration(m);
+      fmt::print(stderr, "{}osteon: SIGHUP: {}\n", tty ? "\n" : "", ok ? "calibration reloaded" : ok.error().message);
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (a.quiet || now - last < std::chrono::seconds(1)) continue;
+    const double dt = std::chrono::duration<double>(now - last).count();
+    const std::uint64_t c = stats.cycles.load();
+    fmt::print(stderr, "{}rate {:7.1f} Hz | wake-up p99 {:>9} max {:>9} | worst cycle {:>9} | overruns {} | stale {} | faulted {}{}",
+               tty ? "\r" : "", static_cast<double>(c - last_cycles) / dt, fmt_ns(stats.latency.percentile(0.99)),
+               fmt_ns(stats.worst_latency_ns.load()), fmt_ns(stats.worst_cycle_ns.load()), stats.overruns.load(),
+               stats.stale_channels.load(), stats.faulted_channels.load(), tty ? "   " : "\n");
+    last_cycles = c;
+    last = now;
+  }
+  rt.join();
+  if (!a.quiet && tty) fmt::print(stderr, "\n");
+  const std::uint64_t total = stats.latency.total();
+  fmt::print(stderr, "osteon: {} cycles, {} overruns, {} readings; wake-up latency p50 {} p99 {} p99.9 {} max {}; worst cycle {}\n",
+             stats.cycles.load(), stats.overruns.load(), stats.readings.load(), fmt_ns(stats.latency.percentile(0.5)),
+             fmt_ns(stats.latency.percentile(0.99)), fmt_ns(stats.latency.percentile(0.999)),
+             fmt_ns(stats.worst_latency_ns.load()), fmt_ns(stats.worst_cycle_ns.load()));
+  fmt::print(stderr, "osteon: wake-up latency histogram (cycles per bucket):\n");
+  for (std::size_t k = 0; k < stats.latency.buckets.size(); ++k) {
+    const std::uint64_t n = stats.latency.buckets[k].load();
+    if (n == 0) continue;
+    const int bar = static_cast<int>(std::ceil(50.0 * static_cast<double>(n) / static_cast<double>(total)));
+    fmt::print(stderr, "  {:>9} .. {:>9}  {:>9}  {}\n", fmt_ns(std::int64_t{1} << k), fmt_ns(std::int64_t{2} << k), n,
+               std::string(static_cast<std::size_t>(bar), '#'));
+  }
+  const osteon::SkeletonModel& model = *m.active.load();
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    const auto& p = state->bones[b];
+    if (b < 3 || !a.quiet)
+      fmt::print(stderr, "  {:<12} position [{:8.4f} {:8.4f} {:8.4f}]  rotation [{:7.4f} {:7.4f} {:7.4f} {:7.4f}]{}\n",
+                 model.bone_names[b], p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.x,
+                 p.orientation.y, p.orientation.z, p.flags ? " (flags)" : "");
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -99,6 +194,24 @@ int main(int argc, char** argv) {
   gen->add_option("--scale", gen_scale, "uniform scale of the patient");
   gen->add_option("--seed", gen_seed, "random seed for --jitter");
 
+  RunArgs ra;
+  std::string config;
+  auto* demo = app.add_subcommand("demo", "the built-in generic skeleton driven by an in-process mock mannequin, walking");
+  demo->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until Ctrl-C)");
+  demo->add_flag("-q,--quiet", ra.quiet, "no live status");
+  auto* run = app.add_subcommand("run", "run the real-time loop on a mannequin config");
+  run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
+  run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
+  run->add_flag("-q,--quiet", ra.quiet, "no live status");
+  auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
+  check->add_option("config", config, "mannequin config")->required();
+  bool zero = false;
+  double settle = 0.3;
+  auto* calibrate = app.add_subcommand("calibrate", "capture calibration from the mannequin");
+  calibrate->add_option("config", config, "mannequin config (with a [calibration] file)")->required();
+  calibrate->add_flag("--zero", zero, "the current pose is the neutral pose")->required();
+  calibrate->add_option("--settle", settle, "seconds of readings before the capture");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -106,6 +219,42 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : kBadInput;
   }
   try {
+    if (*demo) {
+      auto m = osteon::bridge::parse_mannequin(osteon::bridge::demo_config_text(), "<built-in demo>", ".");
+      if (!m) return report(m.error());
+      return run_mannequin(*m, ra);
+    }
+    if (*run) {
+      auto m = osteon::bridge::load_mannequin(config);
+      if (!m) return report(m.error());
+      return run_mannequin(*m, ra);
+    }
+    if (*check) {
+      auto m = osteon::bridge::load_mannequin(config, false);
+      if (!m) return report(m.error());
+      fmt::print("{}: ok: {} bones, {} channels, {} joints\n", config, m->model->bone_count, m->model->channel_count,
+                 m->model->joint_count);
+      return 0;
+    }
+    if (*calibrate) {
+      auto m = osteon::bridge::load_mannequin(config);
+      if (!m) return report(m.error());
+      if (m->calibration_file.empty()) {
+        fmt::print(stderr, "osteon: {}: no [calibration] file to write\n", config);
+        return kBadInput;
+      }
+      auto state = std::make_unique<osteon::PoseState>(*m->model);
+      osteon::bridge::LoopStats stats;
+      osteon::bridge::LoopOptions lo = m->loop;
+      lo.priority = 0;
+      lo.lock_memory = false;
+      osteon::bridge::run_loop(*m, *state, lo, {}, stats, g_stop,
+                               static_cast<std::uint64_t>(std::llround(settle * m->loop.rate_hz)));
+      auto n = osteon::bridge::capture_zero(*m, *state, m->calibration_file);
+      if (!n) return report(n.error());
+      fmt::print(stderr, "osteon: {}: zero of {} channels written\n", m->calibration_file.string(), *n);
+      return 0;
+    }
     if (*frames) {
       if (fa.builtin == !fa.anatomy.empty()) {
         fmt::print(stderr, "osteon: frames: give either ANATOMY.json or --builtin\n");

@@ -2,6 +2,7 @@
 #include "../anatomy/test_util.hpp"
 
 #include <nlohmann/json.hpp>
+#include <osteon/rt_core/calibration.hpp>
 
 #include <array>
 #include <cstdio>
@@ -121,6 +122,61 @@ TEST(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("frames --builtin x.json", dir).status, 2);
   EXPECT_EQ(run("nonsense", dir).status, 2);
   EXPECT_EQ(run("--help", dir).status, 0);
+}
+
+}  // namespace
+
+namespace {
+using osteon::test::TempDir;
+
+TEST(CliBridge, DemoRunsTheBuiltinMannequinForAFixedTime) {
+  TempDir dir;
+  const Outcome r = run("demo --seconds 0.3 -q", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("300 cycles"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("mock mannequin"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("histogram"), std::string::npos) << r.err;
+}
+
+TEST(CliBridge, CheckAcceptsEveryExampleConfig) {
+  TempDir dir;
+  std::size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples")) {
+    if (!e.path().string().ends_with("-mannequin.toml")) continue;
+    const Outcome r = run("check " + e.path().string(), dir);
+    EXPECT_EQ(r.status, 0) << e.path() << ": " << r.err;
+    ++n;
+  }
+  EXPECT_GE(n, 4u);
+}
+
+TEST(CliBridge, CheckNamesFileLineAndKeyOfABadConfig) {
+  TempDir dir;
+  const auto p = dir.write("bad.toml", "format = \"osteon-mannequin/1\"\n[anatomy]\nbuiltin = true\n[loop]\nrate_hz = 0\n"
+                                       "[[transports]]\nkind = \"mock\"\n");
+  const Outcome r = run("check " + p.string(), dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bad.toml:5: key 'loop.rate_hz'"), std::string::npos) << r.err;
+  const auto q = dir.write("bad2.toml", "format = \"osteon-mannequin/1\"\n[anatomy]\nbuiltin = true\n[[transports]]\nkind = \"telepathy\"\n");
+  const Outcome r2 = run("check " + q.string(), dir);
+  EXPECT_EQ(r2.status, 2);
+  EXPECT_NE(r2.err.find("bad2.toml:5: key 'transports[0].kind'"), std::string::npos) << r2.err;
+}
+
+TEST(CliBridge, CalibrateZeroWritesTheCalibrationFileAtomically) {
+  TempDir dir;
+  std::ifstream in(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  text.replace(text.find("[[transports]]"), 0, "[calibration]\nfile = \"cal.toml\"\n\n");
+  const auto cfg = dir.write("mannequin.toml", text);
+  const Outcome r = run("calibrate " + cfg.string() + " --zero --settle 0.1", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto cal = osteon::load_calibration(dir.path() / "cal.toml");
+  ASSERT_TRUE(cal) << cal.error().message;
+  EXPECT_EQ(cal->entries.size(), 30u);
+  // The next run uses it.
+  const Outcome again = run("run " + cfg.string() + " --seconds 0.1 -q", dir);
+  EXPECT_EQ(again.status, 0) << again.err;
 }
 
 }  // namespace

@@ -1,0 +1,547 @@
+#include "bridge.hpp"
+
+#include <osteon/anatomy/frames.hpp>
+#include <osteon/anatomy/generator.hpp>
+#include <osteon/drivers/gpio.hpp>
+#include <osteon/drivers/hid.hpp>
+#include <osteon/drivers/socketcan.hpp>
+#include <osteon/firmware_bridge/reference_protocol.hpp>
+
+#include <fmt/format.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace osteon::bridge {
+
+std::string_view reference_dbc_text() noexcept;      // generated: firmware_bridge/data/*.dbc
+std::string_view reference_hid_map_text() noexcept;  // generated: firmware_bridge/data/*-hid.toml
+
+namespace {
+
+// ---- sources ----
+
+class CanSource final : public Source {
+ public:
+  CanSource(std::string what, std::unique_ptr<CanTransport> t, fw::CanDecoder d)
+      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)) {}
+  std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
+    std::size_t n = 0;
+    const std::size_t k = t_->receive(frames_);
+    for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
+    return n;
+  }
+  std::string describe() const override { return what_; }
+  LinkState state() const noexcept override { return t_->state(); }
+
+ private:
+  std::string what_;
+  std::unique_ptr<CanTransport> t_;
+  fw::CanDecoder d_;
+  std::array<CanFrame, 64> frames_{};
+};
+
+class HidSource final : public Source {
+ public:
+  // remap: the reference map's joint k -> remap[k] (empty: the map's channels as they are).
+  HidSource(std::string what, std::unique_ptr<HidTransport> t, fw::HidDecoder d, std::vector<std::uint16_t> remap)
+      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), remap_(std::move(remap)) {}
+  std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
+    std::size_t n = 0;
+    const std::size_t k = t_->receive(reports_);
+    for (std::size_t i = 0; i < k; ++i) {
+      const std::size_t got = d_.decode(reports_[i], out.subspan(n));
+      if (remap_.empty()) {
+        n += got;
+        continue;
+      }
+      for (std::size_t j = n; j < n + got; ++j)  // keep the mapped joints, in place
+        if (out[j].channel < remap_.size()) {
+          out[n] = out[j];
+          out[n].channel = remap_[out[j].channel];
+          ++n;
+        }
+    }
+    return n;
+  }
+  std::string describe() const override { return what_; }
+  LinkState state() const noexcept override { return t_->state(); }
+
+ private:
+  std::string what_;
+  std::unique_ptr<HidTransport> t_;
+  fw::HidDecoder d_;
+  std::vector<std::uint16_t> remap_;
+  std::array<HidReport, 32> reports_{};
+};
+
+class GpioSource final : public Source {
+ public:
+  GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<fw::QuadratureDecoder> q)
+      : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)) {}
+  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
+    const std::size_t k = t_->receive(edges_);
+    std::size_t n = 0;
+    for (auto& d : q_) {
+      d.on_edges(std::span<const GpioEdge>(edges_.data(), k));
+      n += d.readings(out.subspan(n), now);
+    }
+    return n;
+  }
+  std::string describe() const override { return what_; }
+  LinkState state() const noexcept override { return t_->state(); }
+
+ private:
+  std::string what_;
+  std::unique_ptr<GpioTransport> t_;
+  std::vector<fw::QuadratureDecoder> q_;
+  std::array<GpioEdge, 1024> edges_{};
+};
+
+// The built-in demo's mannequin: in process, sending the reference protocol into a mock bus
+// just before the loop reads it.
+class MockSource final : public Source {
+ public:
+  MockSource(std::unique_ptr<mocks::MockMannequin> m, fw::CanDecoder d, bool fd)
+      : m_(std::move(m)), d_(std::move(d)), fd_(fd) {}
+  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
+    m_->emit_can(now, bus_, fd_);
+    std::size_t n = 0;
+    const std::size_t k = bus_.receive(frames_);
+    for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
+    return n;
+  }
+  std::string describe() const override { return fmt::format("mock mannequin ({} joints, reference protocol over an in-process {} bus)", m_->joints(), fd_ ? "CAN FD" : "CAN"); }
+  LinkState state() const noexcept override { return bus_.state(); }
+
+ private:
+  std::unique_ptr<mocks::MockMannequin> m_;
+  fw::CanDecoder d_;
+  bool fd_;
+  MockCanBus bus_{256};
+  std::array<CanFrame, 64> frames_{};
+};
+
+// ---- config ----
+
+struct Ctx {
+  const std::string& source;
+  const std::filesystem::path& base;
+  [[nodiscard]] std::unexpected<Error> err(const toml::node* n, std::string_view key, std::string_view msg) const {
+    return fail(ErrorKind::invalid, fmt::format("{}:{}: key '{}': {}", source, n ? n->source().begin.line : 0u, key, msg));
+  }
+  [[nodiscard]] std::filesystem::path path(const std::string& p) const {
+    return std::filesystem::path(p).is_absolute() ? std::filesystem::path(p) : base / p;
+  }
+};
+
+std::string text_of(const std::filesystem::path& p, bool& ok) {
+  std::ifstream in(p, std::ios::binary);
+  ok = static_cast<bool>(in);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Result<std::vector<std::uint16_t>> joint_channels(const toml::table& t, const SkeletonModel& m, const Ctx& c,
+                                                  std::string_view key) {
+  std::vector<std::uint16_t> out;
+  if (const toml::node* n = t.get("joints")) {
+    const toml::array* a = n->as_array();
+    if (a == nullptr) return c.err(n, fmt::format("{}.joints", key), "must be an array of channel names in protocol order");
+    for (const auto& e : *a) {
+      auto name = e.value<std::string>();
+      if (!name) return c.err(&e, fmt::format("{}.joints", key), "entries must be channel names");
+      auto ci = m.channel_index(*name);
+      if (!ci) return c.err(&e, fmt::format("{}.joints", key), fmt::format("unknown channel '{}'", *name));
+      out.push_back(static_cast<std::uint16_t>(*ci));
+    }
+  } else {
+    for (std::size_t i = 0; i < std::min<std::size_t>(m.channel_count, fw::kRefMaxJoints); ++i) out.push_back(static_cast<std::uint16_t>(i));
+  }
+  if (out.size() > fw::kRefMaxJoints) return c.err(t.get("joints"), fmt::format("{}.joints", key), "the reference protocol carries at most 32 joints");
+  return out;
+}
+
+// Reference protocol decoder config for joints mapped to arbitrary channels.
+fw::CanDecoderConfig reference_config(const std::vector<std::uint16_t>& channels, bool fd) {
+  fw::CanDecoderConfig cfg = fw::reference_can_config(channels.size(), 0, fd);
+  for (auto& b : cfg.bindings) b.channel = channels[b.channel];
+  return cfg;
+}
+
+Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t index, const SkeletonModel& m,
+                                            const Ctx& c, bool open) {
+  const std::string key = fmt::format("transports[{}]", index);
+  const auto kind = t["kind"].value<std::string>();
+  if (!kind) return c.err(&t, key + ".kind", "missing: \"mock\", \"can\", \"hid\" or \"gpio\"");
+  const bool fd = t["fd"].value_or(false);
+  if (*kind == "mock" || *kind == "can") {
+    const std::string protocol = t["protocol"].value_or(std::string("reference"));
+    fw::CanDecoderConfig cfg;
+    std::string dbc_text;
+    std::string dbc_name = "<reference dbc>";
+    std::vector<std::uint16_t> channels;
+    if (protocol == "reference") {
+      auto ch = joint_channels(t, m, c, key);
+      if (!ch) return std::unexpected(ch.error());
+      channels = *ch;
+      cfg = reference_config(channels, fd);
+      dbc_text = std::string(reference_dbc_text());
+    } else if (protocol == "dbc") {
+      const auto file = t["dbc"].value<std::string>();
+      if (!file) return c.err(&t, key + ".dbc", "missing (protocol = \"dbc\" needs a DBC file)");
+      bool ok = false;
+      dbc_text = text_of(c.path(*file), ok);
+      dbc_name = c.path(*file).string();
+      if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read DBC", dbc_name));
+      const toml::table* sig = t["signals"].as_table();
+      if (sig == nullptr) return c.err(&t, key + ".signals", "missing: { \"SIGNAL\" = \"channel\", ... }");
+      for (const auto& [s, node] : *sig) {
+        auto ch = node.value<std::string>();
+        auto ci = ch ? m.channel_index(*ch) : std::nullopt;
+        if (!ci) return c.err(&node, key + ".signals." + std::string(s.str()), "must name a channel of the rig");
+        cfg.bindings.push_back({std::string(s.str()), static_cast<std::uint16_t>(*ci), false, {}});
+      }
+      cfg.counter_signal = t["counter_signal"].value_or(std::string());
+      cfg.crc_signal = t["crc_signal"].value_or(std::string());
+    } else {
+      return c.err(t.get("protocol"), key + ".protocol", "must be \"reference\" or \"dbc\"");
+    }
+    auto dbc = fw::parse_dbc(dbc_text, dbc_name);
+    if (!dbc) return std::unexpected(dbc.error());
+    auto dec = fw::CanDecoder::create(*dbc, cfg);
+    if (!dec) return std::unexpected(dec.error());
+    if (*kind == "mock") {
+      if (protocol != "reference") return c.err(&t, key + ".protocol", "the mock mannequin speaks the reference protocol");
+      std::vector<std::string> names;
+      for (auto ch : channels) names.push_back(m.channel_names[ch]);
+      mocks::Motion motion = mocks::Motion::walking(names);
+      if (auto kf = t["keyframes"].value<std::string>()) {
+        auto k = mocks::Motion::load_keyframes(c.path(*kf), names);
+        if (!k) return std::unexpected(k.error());
+        motion = std::move(*k);
+      }
+      std::vector<mocks::EncoderModel> enc;
+      for (auto ch : channels) {
+        const auto& cal = m.channels[ch];
+        if (cal.kind != ChannelKind::absolute || cal.counts_per_rev != 4096.0)
+          return c.err(&t, key, fmt::format("channel '{}': the reference protocol carries 12-bit absolute counts "
+                                            "(kind = \"absolute\", counts_per_rev = 4096)", m.channel_names[ch]));
+        enc.push_back({4096.0, cal.zero_offset, cal.direction});
+      }
+      auto mm = std::make_unique<mocks::MockMannequin>(std::move(motion), std::move(enc));
+      return std::unique_ptr<Source>(std::make_unique<MockSource>(std::move(mm), std::move(*dec), fd));
+    }
+    const auto iface = t["interface"].value<std::string>();
+    if (!iface) return c.err(&t, key + ".interface", "missing (e.g. \"can0\", \"vcan0\")");
+    if (!open) return std::unique_ptr<Source>();
+    SocketCanOptions so;
+    so.interface = *iface;
+    so.fd = fd;
+    auto tr = open_socketcan(so);
+    if (!tr) return std::unexpected(tr.error());
+    return std::unique_ptr<Source>(std::make_unique<CanSource>(fmt::format("SocketCAN {}{}", *iface, fd ? " (FD)" : ""),
+                                                                std::move(*tr), std::move(*dec)));
+  }
+  if (*kind == "hid") {
+    std::string map_text(reference_hid_map_text());
+    std::string map_name = "<reference hid map>";
+    if (auto f = t["map"].value<std::string>()) {
+      bool ok = false;
+      map_text = text_of(c.path(*f), ok);
+      map_name = c.path(*f).string();
+      if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read HID report map", map_name));
+    }
+    auto map = fw::parse_hid_map(map_text, map_name);
+    if (!map) return std::unexpected(map.error());
+    std::vector<std::uint16_t> remap;
+    if (t.get("joints") != nullptr) {
+      auto ch = joint_channels(t, m, c, key);
+      if (!ch) return std::unexpected(ch.error());
+      remap = *ch;
+    } else if (!t.get("map")) {  // the reference map's 32 joints, onto the rig's channels in order
+      auto ch = joint_channels(t, m, c, key);
+      if (!ch) return std::unexpected(ch.error());
+      remap = *ch;
+    }
+    HidOptions ho;
+    if (auto p = t["path"].value<std::string>()) {
+      ho.path = *p;
+    } else if (auto d = t["device"].value<std::string>()) {
+      unsigned v = 0, p2 = 0;
+      char serial[128] = {};
+      const int got = std::sscanf(d->c_str(), "%x:%x:%127s", &v, &p2, serial);
+      if (got < 2) return c.err(t.get("device"), key + ".device", "must be vendor:product[:serial] in hex");
+      ho.vendor_id = static_cast<std::uint16_t>(v);
+      ho.product_id = static_cast<std::uint16_t>(p2);
+      if (got == 3) ho.serial = serial;
+    } else {
+      return c.err(&t, key + ".device", "missing (vendor:product[:serial], or path = \"/dev/hidrawN\")");
+    }
+    if (!open) return std::unique_ptr<Source>();
+    auto tr = open_hid(ho);
+    if (!tr) return std::unexpected(tr.error());
+    return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? *t["device"].value<std::string>() : ho.path),
+                                                                std::move(*tr), fw::HidDecoder(std::move(*map)), std::move(remap)));
+  }
+  if (*kind == "gpio") {
+    const auto chip = t["chip"].value<std::string>();
+    if (!chip) return c.err(&t, key + ".chip", "missing (e.g. \"gpiochip0\")");
+    const toml::array* enc = t["encoders"].as_array();
+    if (enc == nullptr || enc->empty())
+      return c.err(&t, key + ".encoders", "missing: [{ channel = \"...\", a = 0, b = 1, z = 2 }]");
+    GpioOptions go;
+    go.chip = *chip;
+    std::vector<fw::QuadratureDecoder> decoders;
+    for (const auto& e : *enc) {
+      const toml::table* et = e.as_table();
+      const auto ch = et ? (*et)["channel"].value<std::string>() : std::nullopt;
+      const auto ci = ch ? m.channel_index(*ch) : std::nullopt;
+      if (!ci) return c.err(&e, key + ".encoders.channel", "must name a channel of the rig");
+      fw::QuadratureConfig qc;
+      qc.channel = static_cast<std::uint16_t>(*ci);
+      auto line = [&](const char* k, int def) -> int {
+        const int off = (*et)[k].value_or(def);
+        if (off < 0) return -1;
+        go.lines.push_back({{}, off});
+        return static_cast<int>(go.lines.size()) - 1;
+      };
+      qc.line_a = static_cast<std::uint16_t>(line("a", -1));
+      qc.line_b = static_cast<std::uint16_t>(line("b", -1));
+      qc.line_z = line("z", -1);
+      if (go.lines.size() < 2) return c.err(&e, key + ".encoders", "needs line offsets a and b");
+      decoders.emplace_back(qc);
+    }
+    if (!open) return std::unique_ptr<Source>();
+    auto tr = open_gpio(go);
+    if (!tr) return std::unexpected(tr.error());
+    return std::unique_ptr<Source>(std::make_unique<GpioSource>("GPIO " + *chip, std::move(*tr), std::move(decoders)));
+  }
+  return c.err(t.get("kind"), key + ".kind", "must be \"mock\", \"can\", \"hid\" or \"gpio\"");
+}
+
+}  // namespace
+
+Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source, const std::filesystem::path& base,
+                                  bool open) {
+  toml::table doc;
+  try {
+    doc = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    return fail(ErrorKind::parse, fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
+  }
+  const Ctx c{source, base};
+  if (doc["format"].value<std::string>() != std::string(kMannequinFormat))
+    return c.err(doc.get("format"), "format", fmt::format("must be \"{}\"", kMannequinFormat));
+  Mannequin m;
+  m.source = source;
+  // Anatomy -> frames.
+  Anatomy anatomy;
+  Recipe recipe = builtin_recipe();
+  const toml::table* an = doc["anatomy"].as_table();
+  if (an == nullptr) return c.err(&doc, "anatomy", "missing: [anatomy] builtin = true, or manifest = \"...\"");
+  if (an->get("manifest") != nullptr) {
+    const auto mf = (*an)["manifest"].value<std::string>();
+    if (!mf) return c.err(an->get("manifest"), "anatomy.manifest", "must be a path");
+    auto a = load_anatomy(c.path(*mf));
+    if (!a) return std::unexpected(a.error());
+    anatomy = std::move(*a);
+  } else if ((*an)["builtin"].value_or(false)) {
+    anatomy = generate_skeleton().anatomy;
+  } else {
+    return c.err(an, "anatomy", "needs builtin = true or manifest = \"...\"");
+  }
+  if (const auto rf = (*an)["recipe"].value<std::string>()) {
+    auto r = load_recipe(c.path(*rf));
+    if (!r) return std::unexpected(r.error());
+    recipe = std::move(*r);
+  }
+  FrameOptions fo;
+  fo.robust = (*an)["robust"].value_or(false);
+  auto frames = compute_frames(anatomy, recipe, fo);
+  if (!frames) return std::unexpected(frames.error());
+  // Rig.
+  auto rig = parse_rig_config(text, source);
+  if (!rig) return std::unexpected(rig.error());
+  auto model = build_skeleton_model(to_bone_rest(*frames), *rig);
+  if (!model) return std::unexpected(model.error());
+  m.model = std::make_unique<SkeletonModel>(std::move(*model));
+  m.active.store(m.model.get());
+  // Calibration.
+  if (const auto cf = doc["calibration"]["file"].value<std::string>()) {
+    m.calibration_file = c.path(*cf);
+    if (std::filesystem::exists(m.calibration_file)) {
+      auto cal = load_calibration(m.calibration_file);
+      if (!cal) return std::unexpected(cal.error());
+      auto applied = apply_calibration(*m.model, *cal, m.calibration_file.string());
+      if (!applied) return std::unexpected(applied.error());
+      *m.model = std::move(*applied);
+    }
+    m.active.store(m.model.get());
+  }
+  // Loop.
+  if (const toml::table* lp = doc["loop"].as_table()) {
+    m.loop.rate_hz = (*lp)["rate_hz"].value_or(1000.0);
+    m.loop.priority = (*lp)["priority"].value_or(80);
+    m.loop.cpu = (*lp)["cpu"].value_or(-1);
+    if (!(m.loop.rate_hz >= 1.0 && m.loop.rate_hz <= 20000.0)) return c.err(lp->get("rate_hz"), "loop.rate_hz", "must be 1..20000");
+    if (m.loop.priority < 0 || m.loop.priority > 99) return c.err(lp->get("priority"), "loop.priority", "must be 0..99");
+  }
+  // Transports.
+  const toml::array* ts = doc["transports"].as_array();
+  if (ts == nullptr || ts->empty()) return c.err(&doc, "transports", "missing: at least one [[transports]]");
+  for (std::size_t i = 0; i < ts->size(); ++i) {
+    const toml::table* t = (*ts)[i].as_table();
+    if (t == nullptr) return c.err(&(*ts)[i], fmt::format("transports[{}]", i), "must be a table");
+    auto s = make_source(*t, i, *m.model, c, open);
+    if (!s) return std::unexpected(s.error());
+    if (*s) m.sources.push_back(std::move(*s));
+  }
+  return m;
+}
+
+Result<void> reload_calibration(Mannequin& m) {
+  if (m.calibration_file.empty()) return fail(ErrorKind::invalid, fmt::format("{}: no [calibration] file to reload", m.source));
+  auto cal = load_calibration(m.calibration_file);
+  if (!cal) return std::unexpected(cal.error());
+  auto applied = apply_calibration(*m.model, *cal, m.calibration_file.string());
+  if (!applied) return std::unexpected(applied.error());
+  auto next = std::make_unique<SkeletonModel>(std::move(*applied));
+  m.active.store(next.get(), std::memory_order_release);
+  m.retired.push_back(std::move(next));
+  return {};
+}
+
+Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& st, const std::filesystem::path& file) {
+  const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+  CalibrationSet set;
+  for (std::size_t c = 0; c < model.channel_count; ++c) {
+    const ChannelState& cs = st.channels[c];
+    if (!cs.seen || cs.faulted) continue;
+    // The zero offset that makes the current reading read 0 (unwrapped counts, or radians).
+    set.entries.push_back({model.channel_names[c], cs.unwrapped});
+  }
+  if (set.entries.empty()) return fail(ErrorKind::invalid, fmt::format("{}: no channel has a reading to capture", m.source));
+  if (auto ok = save_calibration(set, file); !ok) return std::unexpected(ok.error());
+  return set.entries.size();
+}
+
+Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open) {
+  bool ok = false;
+  const std::string text = text_of(config, ok);
+  if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read mannequin config", config.string()));
+  return parse_mannequin(text, config.string(), config.parent_path(), open);
+}
+
+// ---- the loop ----
+
+void LatencyHistogram::add(std::int64_t ns) noexcept {
+  std::size_t k = 0;
+  auto v = static_cast<std::uint64_t>(std::max<std::int64_t>(ns, 1));
+  while (v > 1 && k + 1 < buckets.size()) {
+    v >>= 1;
+    ++k;
+  }
+  buckets[k].fetch_add(1, std::memory_order_relaxed);
+}
+
+std::uint64_t LatencyHistogram::total() const noexcept {
+  std::uint64_t t = 0;
+  for (const auto& b : buckets) t += b.load(std::memory_order_relaxed);
+  return t;
+}
+
+std::int64_t LatencyHistogram::percentile(double p) const noexcept {
+  const std::uint64_t total_n = total();
+  if (total_n == 0) return 0;
+  const auto want = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(total_n)));
+  std::uint64_t acc = 0;
+  for (std::size_t k = 0; k < buckets.size(); ++k) {
+    acc += buckets[k].load(std::memory_order_relaxed);
+    if (acc >= want) return std::int64_t{2} << k;
+  }
+  return std::int64_t{1} << 40;
+}
+
+namespace {
+std::int64_t now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+timespec to_ts(std::int64_t ns) noexcept {
+  return {static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+}
+void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
+  std::int64_t cur = a.load(std::memory_order_relaxed);
+  while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+}  // namespace
+
+std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions& o, std::span<PoseSink* const> sinks,
+                                  LoopStats& stats, const std::atomic<bool>& stop, std::uint64_t max_cycles) {
+  std::vector<std::string> warnings;
+#ifndef OSTEON_SANITIZED
+  if (o.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+    warnings.push_back(fmt::format("mlockall failed ({}): pages may fault in during the loop", std::strerror(errno)));
+#else
+  if (o.lock_memory) warnings.push_back("mlockall skipped in a sanitizer build (it would lock the shadow memory)");
+#endif
+  if (o.priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = o.priority;
+    if (const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); rc != 0)
+      warnings.push_back(fmt::format("SCHED_FIFO priority {} refused ({}): running at normal priority "
+                                     "(grant CAP_SYS_NICE or run as root)",
+                                     o.priority, std::strerror(rc)));
+  }
+  if (o.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<unsigned>(o.cpu), &set);
+    if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); rc != 0)
+      warnings.push_back(fmt::format("CPU affinity {} refused ({})", o.cpu, std::strerror(rc)));
+  }
+  for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
+  std::array<Reading, 1024> readings{};
+  const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
+  std::int64_t next = now_ns();
+  while (!stop.load(std::memory_order_relaxed) && (max_cycles == 0 || stats.cycles.load(std::memory_order_relaxed) < max_cycles)) {
+    next += period;
+    const timespec ts = to_ts(next);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const std::int64_t wake = now_ns();
+    const std::int64_t latency = wake - next;
+    stats.latency.add(latency);
+    store_max(stats.worst_latency_ns, latency);
+    if (latency > period) {  // overrun: count it and re-anchor, never a burst of catch-up cycles
+      stats.overruns.fetch_add(1, std::memory_order_relaxed);
+      next = wake;
+    }
+    const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+    std::size_t n = 0;
+    for (auto& s : m.sources) n += s->poll(std::span<Reading>(readings).subspan(n), wake);
+    step(model, st, std::span<const Reading>(readings.data(), n), wake);
+    for (auto* sink : sinks) sink->publish(model, st, wake);
+    store_max(stats.worst_cycle_ns, now_ns() - wake);
+    stats.readings.fetch_add(n, std::memory_order_relaxed);
+    stats.stale_channels.store(st.counters.stale_channels, std::memory_order_relaxed);
+    stats.faulted_channels.store(st.counters.faulted_channels, std::memory_order_relaxed);
+    stats.cycles.fetch_add(1, std::memory_order_relaxed);
+  }
+  return warnings;
+}
+
+}  // namespace osteon::bridge

@@ -1,0 +1,111 @@
+#pragma once
+// The bridge: a mannequin config (TOML, docs/mannequin-config.md) turned into a running loop:
+// anatomy -> frames -> SkeletonModel; transports + decoders -> readings; step -> pose -> outputs.
+#include <osteon/firmware_bridge/can_decoder.hpp>
+#include <osteon/firmware_bridge/hid_map.hpp>
+#include <osteon/firmware_bridge/quadrature.hpp>
+#include <osteon/hil_mocks/mock_mannequin.hpp>
+#include <osteon/rt_core/rig_config.hpp>
+#include <osteon/rt_core/step.hpp>
+
+#include <array>
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace osteon::bridge {
+
+inline constexpr std::string_view kMannequinFormat = "osteon-mannequin/1";
+
+// Reads every transport it owns without blocking and decodes into readings.
+class Source {
+ public:
+  virtual ~Source() = default;
+  // noexcept, no allocation, never blocks: appends at most out.size() readings.
+  virtual std::size_t poll(std::span<Reading> out, std::int64_t now_ns) noexcept = 0;
+  [[nodiscard]] virtual std::string describe() const = 0;
+  [[nodiscard]] virtual LinkState state() const noexcept = 0;
+};
+
+struct LoopOptions {
+  double rate_hz = 1000.0;
+  int priority = 80;  // SCHED_FIFO priority; 0: leave the scheduler alone
+  int cpu = -1;       // CPU affinity; -1: any
+  bool lock_memory = true;
+};
+
+struct Mannequin {
+  std::string source;
+  std::unique_ptr<SkeletonModel> model;
+  // What the loop steps with: model, or a recalibrated copy installed by SIGHUP (swapped
+  // atomically between cycles; replaced models stay alive until exit).
+  std::atomic<const SkeletonModel*> active{nullptr};
+  std::vector<std::unique_ptr<SkeletonModel>> retired;
+  std::vector<std::unique_ptr<Source>> sources;
+  LoopOptions loop;
+  std::filesystem::path calibration_file;  // may be empty
+
+  Mannequin() = default;
+  Mannequin(Mannequin&& o) noexcept
+      : source(std::move(o.source)),
+        model(std::move(o.model)),
+        active(o.active.load()),
+        retired(std::move(o.retired)),
+        sources(std::move(o.sources)),
+        loop(o.loop),
+        calibration_file(std::move(o.calibration_file)) {}
+  Mannequin& operator=(Mannequin&&) = delete;
+};
+
+// Loads and validates the whole config (anatomy, rig, calibration, transports); opens the
+// transports unless `open_devices` is false (`osteon check`). Errors carry file, line and key.
+[[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open_devices = true);
+[[nodiscard]] Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source,
+                                                const std::filesystem::path& base_dir, bool open_devices = true);
+// Reloads the calibration file into a copy of the model and installs it for the next cycle.
+[[nodiscard]] Result<void> reload_calibration(Mannequin& m);
+// Captures the current readings as the neutral pose ("this is zero") and writes the
+// calibration file atomically.
+[[nodiscard]] Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& state, const std::filesystem::path& file);
+
+// The built-in demo: the generic skeleton, the mock mannequin walking, in process.
+[[nodiscard]] std::string_view demo_config_text() noexcept;
+
+// ---- the loop ----
+
+// Wake-up latency histogram: bucket k counts latencies in [2^k, 2^(k+1)) ns (k = 0..39).
+struct LatencyHistogram {
+  std::array<std::atomic<std::uint64_t>, 40> buckets{};
+  void add(std::int64_t ns) noexcept;
+  [[nodiscard]] std::int64_t percentile(double p) const noexcept;  // upper edge of the bucket
+  [[nodiscard]] std::uint64_t total() const noexcept;
+};
+
+struct LoopStats {
+  std::atomic<std::uint64_t> cycles{0};
+  std::atomic<std::uint64_t> overruns{0};
+  std::atomic<std::int64_t> worst_latency_ns{0};
+  std::atomic<std::int64_t> worst_cycle_ns{0};
+  std::atomic<std::uint32_t> stale_channels{0};
+  std::atomic<std::uint32_t> faulted_channels{0};
+  std::atomic<std::uint64_t> readings{0};
+  LatencyHistogram latency;
+};
+
+// Called once per cycle from the real-time thread after step: must not block or allocate.
+class PoseSink {
+ public:
+  virtual ~PoseSink() = default;
+  virtual void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept = 0;
+};
+
+// Runs the loop until `stop` is set or `max_cycles` (0: no limit) cycles ran. Prints one-line
+// warnings for what it could not get (SCHED_FIFO, mlockall, affinity). Returns the warnings.
+std::vector<std::string> run_loop(Mannequin& m, PoseState& state, const LoopOptions& options,
+                                  std::span<PoseSink* const> sinks, LoopStats& stats, const std::atomic<bool>& stop,
+                                  std::uint64_t max_cycles = 0);
+
+}  // namespace osteon::bridge
