@@ -107,6 +107,43 @@ class GpioSource final : public Source {
   std::array<GpioEdge, 1024> edges_{};
 };
 
+class Cia406Source final : public Source {
+ public:
+  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<fw::Cia406Config> nodes)
+      : what_(std::move(what)), t_(std::move(t)) {
+    for (const auto& n : nodes) d_.emplace_back(n);
+  }
+  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
+    const LinkState s = t_->state();
+    if (s == LinkState::up && was_ != LinkState::up) start_all(now);  // the bus came up
+    was_ = s;
+    std::size_t n = 0;
+    const std::size_t k = t_->receive(frames_);
+    for (std::size_t i = 0; i < k; ++i) {
+      for (auto& d : d_) {
+        const fw::NmtState before = d.nmt_state();
+        n += d.decode(frames_[i], out.subspan(n));
+        const fw::NmtState after = d.nmt_state();
+        if (after != before && (after == fw::NmtState::bootup || after == fw::NmtState::pre_operational))
+          (void)t_->send(fw::nmt_start_frame(d.config().node_id, now));  // a node (re)booted
+      }
+    }
+    return n;
+  }
+  std::string describe() const override { return what_; }
+  LinkState state() const noexcept override { return t_->state(); }
+
+ private:
+  void start_all(std::int64_t now) noexcept {
+    for (const auto& d : d_) (void)t_->send(fw::nmt_start_frame(d.config().node_id, now));
+  }
+  std::string what_;
+  std::unique_ptr<CanTransport> t_;
+  std::vector<fw::Cia406Decoder> d_;
+  LinkState was_ = LinkState::closed;
+  std::array<CanFrame, 64> frames_{};
+};
+
 // The built-in demo's mannequin: in process, sending the reference protocol into a mock bus
 // just before the loop reads it.
 class MockSource final : public Source {
@@ -294,6 +331,36 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? *t["device"].value<std::string>() : ho.path),
                                                                 std::move(*tr), fw::HidDecoder(std::move(*map)), std::move(remap)));
   }
+  if (*kind == "cia406") {
+    const auto iface = t["interface"].value<std::string>();
+    if (!iface) return c.err(&t, key + ".interface", "missing (e.g. \"can0\")");
+    const toml::array* nodes = t["nodes"].as_array();
+    if (nodes == nullptr || nodes->empty())
+      return c.err(&t, key + ".nodes", "missing: [{ node = 5, channel = \"knee_l\" }]");
+    std::vector<fw::Cia406Config> cfgs;
+    for (const auto& e : *nodes) {
+      const toml::table* et = e.as_table();
+      const auto ch = et ? (*et)["channel"].value<std::string>() : std::nullopt;
+      const auto ci = ch ? m.channel_index(*ch) : std::nullopt;
+      if (!ci) return c.err(&e, key + ".nodes.channel", "must name a channel of the rig");
+      const int node = (*et)["node"].value_or(0);
+      if (node < 1 || node > 127) return c.err(&e, key + ".nodes.node", "must be a CANopen node id 1..127");
+      fw::Cia406Config cc;
+      cc.node_id = static_cast<std::uint8_t>(node);
+      cc.channel = static_cast<std::uint16_t>(*ci);
+      cc.position_bytes = static_cast<std::uint8_t>((*et)["position_bytes"].value_or(4));
+      cc.heartbeat_timeout_ns = static_cast<std::int64_t>((*et)["heartbeat_timeout_ms"].value_or(300.0) * 1e6);
+      if (cc.position_bytes < 1 || cc.position_bytes > 8) return c.err(&e, key + ".nodes.position_bytes", "must be 1..8");
+      cfgs.push_back(cc);
+    }
+    if (!open) return std::unique_ptr<Source>();
+    SocketCanOptions so;
+    so.interface = *iface;
+    auto tr = open_socketcan(so);
+    if (!tr) return std::unexpected(tr.error());
+    return make_cia406_source(fmt::format("CiA 406 encoders on {} ({} nodes)", *iface, cfgs.size()), std::move(*tr),
+                              std::move(cfgs));
+  }
   if (*kind == "gpio") {
     const auto chip = t["chip"].value<std::string>();
     if (!chip) return c.err(&t, key + ".chip", "missing (e.g. \"gpiochip0\")");
@@ -327,7 +394,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<GpioSource>("GPIO " + *chip, std::move(*tr), std::move(decoders)));
   }
-  return c.err(t.get("kind"), key + ".kind", "must be \"mock\", \"can\", \"hid\" or \"gpio\"");
+  return c.err(t.get("kind"), key + ".kind", "must be \"mock\", \"can\", \"hid\", \"gpio\" or \"cia406\"");
 }
 
 }  // namespace
@@ -408,6 +475,11 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
     if (*s) m.sources.push_back(std::move(*s));
   }
   return m;
+}
+
+std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
+                                           std::vector<fw::Cia406Config> nodes) {
+  return std::make_unique<Cia406Source>(std::move(what), std::move(link), std::move(nodes));
 }
 
 Result<void> reload_calibration(Mannequin& m) {

@@ -2,6 +2,7 @@
 // The bridge: a mannequin config (TOML, docs/mannequin-config.md) turned into a running loop:
 // anatomy -> frames -> SkeletonModel; transports + decoders -> readings; step -> pose -> outputs.
 #include <osteon/firmware_bridge/can_decoder.hpp>
+#include <osteon/firmware_bridge/cia406.hpp>
 #include <osteon/firmware_bridge/hid_map.hpp>
 #include <osteon/firmware_bridge/quadrature.hpp>
 #include <osteon/hil_mocks/mock_mannequin.hpp>
@@ -65,6 +66,12 @@ struct Mannequin {
 [[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open_devices = true);
 [[nodiscard]] Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source,
                                                 const std::filesystem::path& base_dir, bool open_devices = true);
+// CiA 406 (CANopen) absolute encoders on one CAN interface, by configuration only: NMT "start
+// remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),
+// the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
+[[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
+                                                         std::vector<fw::Cia406Config> nodes);
+
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
 // Captures the current readings as the neutral pose ("this is zero") and writes the
