@@ -34,12 +34,15 @@ find_package(ZLIB REQUIRED)
 # (Debian's tomlplusplusConfig.cmake hard-codes the x86_64 library path).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+# tinygltf: its header only (viz/ compiles the implementation; see viz/CMakeLists.txt).
+find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
 if(OSTEON_BUILD_APPS)
   find_package(CLI11 CONFIG REQUIRED)
 endif()
 
 add_subdirectory(rt_core)
 add_subdirectory(anatomy)
+add_subdirectory(viz)
 add_subdirectory(drivers)
 add_subdirectory(firmware_bridge)
 add_subdirectory(hil_mocks)

@@ -2,9 +2,13 @@
 //   osteon frames ANATOMY.json [--recipe FILE] [--robust] [-o OUT.json]
 //   osteon frames --builtin [...]
 //   osteon generate -o DIR [--vertices N] [--format obj|ply|stl] [--jitter M] [--seed S]
+//   osteon export ANATOMY.json|--builtin [--recipe FILE] [--poses POSES.jsonl] -o OUT.glb
+//   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
+#include <osteon/viz/figure.hpp>
+#include <osteon/viz/gltf_export.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -31,44 +35,104 @@ struct FramesArgs {
   bool quiet = false;
 };
 
-int run_frames(const FramesArgs& a) {
+// The anatomy (manifest or built-in), the recipe and the frames: what every subcommand starts from.
+struct Loaded {
   osteon::Anatomy anatomy;
+  osteon::Recipe recipe;
+  std::vector<osteon::BoneFrame> frames;
+};
+
+osteon::Result<Loaded> load(const FramesArgs& a) {
+  Loaded l;
   if (a.builtin) {
-    anatomy = osteon::generate_skeleton().anatomy;
+    l.anatomy = osteon::generate_skeleton().anatomy;
   } else {
     auto loaded = osteon::load_anatomy(a.anatomy);
-    if (!loaded) return report(loaded.error());
-    anatomy = std::move(*loaded);
+    if (!loaded) return std::unexpected(loaded.error());
+    l.anatomy = std::move(*loaded);
   }
-  osteon::Recipe recipe;
   if (a.recipe.empty()) {
-    recipe = osteon::builtin_recipe();
+    l.recipe = osteon::builtin_recipe();
   } else {
     auto r = osteon::load_recipe(a.recipe);
-    if (!r) return report(r.error());
-    recipe = std::move(*r);
+    if (!r) return std::unexpected(r.error());
+    l.recipe = std::move(*r);
   }
   osteon::FrameOptions opt;
   opt.robust = a.robust;
-  auto frames = osteon::compute_frames(anatomy, recipe, opt);
-  if (!frames) return report(frames.error());
-  const std::string json = osteon::frames_to_json(*frames);
-  if (a.out.empty() || a.out == "-") {
-    std::fwrite(json.data(), 1, json.size(), stdout);
-  } else {
-    std::ofstream f(a.out, std::ios::binary | std::ios::trunc);
-    f << json;
-    if (!f) {
-      fmt::print(stderr, "osteon: {}: cannot write output\n", a.out);
-      return kBadInput;
-    }
+  auto frames = osteon::compute_frames(l.anatomy, l.recipe, opt);
+  if (!frames) return std::unexpected(frames.error());
+  l.frames = std::move(*frames);
+  return l;
+}
+
+int write_text(const std::string& path, const std::string& text) {
+  if (path.empty() || path == "-") {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return 0;
   }
-  if (!a.quiet) {
-    fmt::print(stderr, "{}: {} vertices, {} regions, {} bones{}\n", anatomy.source, anatomy.mesh.vertices.size(),
-               anatomy.regions.size(), frames->size(), a.robust ? " (robust)" : "");
-    fmt::print(stderr, "{}", osteon::frames_summary(*frames));
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << text;
+  if (!f) {
+    fmt::print(stderr, "osteon: {}: cannot write output\n", path);
+    return kBadInput;
   }
   return 0;
+}
+
+int run_frames(const FramesArgs& a) {
+  auto l = load(a);
+  if (!l) return report(l.error());
+  const auto& [anatomy, recipe, frames] = *l;
+  if (const int rc = write_text(a.out, osteon::frames_to_json(frames)); rc != 0) return rc;
+  if (!a.quiet) {
+    fmt::print(stderr, "{}: {} vertices, {} regions, {} bones{}\n", anatomy.source, anatomy.mesh.vertices.size(),
+               anatomy.regions.size(), frames.size(), a.robust ? " (robust)" : "");
+    fmt::print(stderr, "{}", osteon::frames_summary(frames));
+  }
+  return 0;
+}
+
+int run_export(const FramesArgs& a, const std::string& poses_path) {
+  auto l = load(a);
+  if (!l) return report(l.error());
+  std::optional<osteon::SkinRanges> skin;
+  if (!a.builtin) {
+    auto s = osteon::load_skin_ranges(a.anatomy);
+    if (!s) return report(s.error());
+    skin = std::move(*s);
+  }
+  auto vertex_bone = osteon::assign_vertices(l->anatomy, l->recipe, l->frames, skin ? &*skin : nullptr);
+  if (!vertex_bone) return report(vertex_bone.error());
+  std::vector<osteon::PoseRecord> poses;
+  if (!poses_path.empty()) {
+    auto p = osteon::load_poses(poses_path);
+    if (!p) return report(p.error());
+    poses = std::move(*p);
+  }
+  auto written = osteon::write_glb(l->anatomy, l->frames, *vertex_bone, poses, a.out, poses_path);
+  if (!written) return report(written.error());
+  if (!a.quiet)
+    fmt::print(stderr, "wrote {} ({} vertices, {} bones, {})\n", a.out, l->anatomy.mesh.vertices.size(), l->frames.size(),
+               poses.empty() ? std::string("no animation") : fmt::format("{} animation keyframes", poses.size()));
+  return 0;
+}
+
+int run_figure(const FramesArgs& a) {
+  auto l = load(a);
+  if (!l) return report(l.error());
+  if (const int rc = write_text(a.out, osteon::frames_svg(l->anatomy, l->frames)); rc != 0) return rc;
+  if (!a.quiet) fmt::print(stderr, "wrote {} ({} bones)\n", a.out, l->frames.size());
+  return 0;
+}
+
+// The options every frames-based subcommand shares.
+void add_input_options(CLI::App* cmd, FramesArgs& a) {
+  cmd->add_option("anatomy", a.anatomy, "anatomy manifest (osteon-anatomy/1 JSON)");
+  cmd->add_flag("--builtin", a.builtin, "use the built-in generic model instead of a manifest");
+  cmd->add_option("--recipe", a.recipe, "bone recipe (osteon-recipe/1 JSON); default: the seed's 13 bones");
+  cmd->add_flag("--robust", a.robust, "set aside grossly misregistered vertices (see README)");
+  cmd->add_flag("-q,--quiet", a.quiet, "no summary on stderr");
 }
 
 }  // namespace
@@ -80,12 +144,20 @@ int main(int argc, char** argv) {
 
   FramesArgs fa;
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");
-  frames->add_option("anatomy", fa.anatomy, "anatomy manifest (osteon-anatomy/1 JSON)");
-  frames->add_flag("--builtin", fa.builtin, "use the built-in generic model instead of a manifest");
-  frames->add_option("--recipe", fa.recipe, "bone recipe (osteon-recipe/1 JSON); default: the seed's 13 bones");
-  frames->add_flag("--robust", fa.robust, "set aside grossly misregistered vertices (see README)");
+  add_input_options(frames, fa);
   frames->add_option("-o,--output", fa.out, "write the JSON here instead of stdout");
-  frames->add_flag("-q,--quiet", fa.quiet, "no summary on stderr");
+
+  FramesArgs ea;
+  std::string poses;
+  auto* exp = app.add_subcommand("export", "write the skinned skeleton as glTF 2.0 binary (.glb)");
+  add_input_options(exp, ea);
+  exp->add_option("--poses", poses, "recorded poses (JSON lines) to add as an animation");
+  exp->add_option("-o,--output", ea.out, "the .glb to write")->required();
+
+  FramesArgs fg;
+  auto* fig = app.add_subcommand("figure", "draw the frames as an SVG (front and side views)");
+  add_input_options(fig, fg);
+  fig->add_option("-o,--output", fg.out, "the .svg to write ('-': stdout)")->required();
 
   std::string gen_dir, gen_format = "obj";
   std::size_t gen_vertices = 24000;
@@ -106,13 +178,15 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : kBadInput;
   }
   try {
-    if (*frames) {
-      if (fa.builtin == !fa.anatomy.empty()) {
-        fmt::print(stderr, "osteon: frames: give either ANATOMY.json or --builtin\n");
+    for (const auto& [cmd, args] : {std::pair{frames, &fa}, std::pair{exp, &ea}, std::pair{fig, &fg}}) {
+      if (*cmd && args->builtin == !args->anatomy.empty()) {
+        fmt::print(stderr, "osteon: {}: give either ANATOMY.json or --builtin\n", cmd->get_name());
         return kBadInput;
       }
-      return run_frames(fa);
     }
+    if (*frames) return run_frames(fa);
+    if (*exp) return run_export(ea, poses);
+    if (*fig) return run_figure(fg);
     if (*gen) {
       osteon::GeneratorOptions go;
       go.target_vertices = gen_vertices;
