@@ -38,6 +38,7 @@ if(OSTEON_BUILD_TESTS)
   osteon_add_test(osteon_drivers_alloc_tests SOURCES drivers/alloc_test.cpp
     LIBS osteon::drivers osteon::hil_mocks LABELS unit)
   target_compile_options(osteon_drivers_alloc_tests PRIVATE -Wno-mismatched-new-delete)
+  add_subdirectory(viz)
   if(OSTEON_BUILD_APPS)
     add_subdirectory(cli)
   endif()
