@@ -123,4 +123,78 @@ TEST(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("--help", dir).status, 0);
 }
 
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+TEST(Cli, ExportWritesAGlbWithAndWithoutPoses) {
+  TempDir dir;
+  const auto still = dir.path() / "a.glb";
+  const Outcome r = run("export --builtin -o " + still.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(read_file(still).substr(0, 4), "glTF");
+  EXPECT_TRUE(r.out.empty());
+  const auto animated = dir.path() / "b.glb";
+  const std::string poses = std::string(OSTEON_SOURCE_DIR) + "/tests/viz/data/builtin-poses.jsonl";
+  const Outcome p = run("export --builtin --poses " + poses + " -o " + animated.string(), dir);
+  ASSERT_EQ(p.status, 0) << p.err;
+  EXPECT_NE(p.err.find("11 animation keyframes"), std::string::npos) << p.err;
+  EXPECT_GT(std::filesystem::file_size(animated), std::filesystem::file_size(still));
+
+  // From files, with the manifest's skin ranges and a recipe.
+  ASSERT_EQ(run("generate -o " + (dir.path() / "m").string() + " --vertices 3000", dir).status, 0);
+  const auto manifest = dir.path() / "m/anatomy.json";
+  auto j = nlohmann::json::parse(read_file(manifest));
+  j["skin"] = {{"chest", {{0, 3}}}};
+  dir.write("m/anatomy.json", j.dump());
+  const Outcome f = run("export " + manifest.string() + " --recipe " + OSTEON_SOURCE_DIR +
+                        "/examples/recipes/seed.json -o " + (dir.path() / "c.glb").string(), dir);
+  EXPECT_EQ(f.status, 0) << f.err;
+}
+
+TEST(Cli, ExportAndFigureBadInputExitTwoWithOneMessage) {
+  TempDir dir;
+  const auto one_line = [](const Outcome& o) { return std::count(o.err.begin(), o.err.end(), '\n') == 1; };
+  const auto poses = dir.write("p.jsonl", "{\"t\": 0, \"bones\": []}\n{oops\n");
+  const Outcome bad = run("export --builtin --poses " + poses.string() + " -o " + (dir.path() / "x.glb").string(), dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("p.jsonl:2"), std::string::npos) << bad.err;
+  EXPECT_TRUE(one_line(bad)) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "x.glb"));
+
+  const auto partial = dir.write("q.jsonl", R"({"t": 0, "bones": [{"name": "hips", "position": [0, 1, 0], "rotation": [1, 0, 0, 0]}]})");
+  const Outcome missing = run("export --builtin --poses " + partial.string() + " -o " + (dir.path() / "x.glb").string(), dir);
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_NE(missing.err.find("q.jsonl: seq 0: bone 'lower_spine' missing"), std::string::npos) << missing.err;
+  EXPECT_TRUE(one_line(missing)) << missing.err;
+
+  const Outcome unwritable = run("export --builtin -o " + (dir.path() / "no/such/dir/x.glb").string(), dir);
+  EXPECT_EQ(unwritable.status, 2);
+  EXPECT_NE(unwritable.err.find("x.glb"), std::string::npos) << unwritable.err;
+
+  const Outcome none = run("export " + (dir.path() / "none.json").string() + " -o x.glb", dir);
+  EXPECT_EQ(none.status, 2);
+  EXPECT_NE(none.err.find("none.json"), std::string::npos);
+  EXPECT_TRUE(one_line(none)) << none.err;
+
+  EXPECT_EQ(run("export --builtin", dir).status, 2);              // -o is required
+  EXPECT_EQ(run("export --builtin a.json -o x.glb", dir).status, 2);  // one input only
+  EXPECT_EQ(run("figure -o x.svg", dir).status, 2);
+  EXPECT_EQ(run("figure --builtin", dir).status, 2);
+}
+
+TEST(Cli, FigureWritesTheSvg) {
+  TempDir dir;
+  const auto out = dir.path() / "frames.svg";
+  const Outcome r = run("figure --builtin -o " + out.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string svg = read_file(out);
+  EXPECT_NE(svg.find("<svg"), std::string::npos);
+  EXPECT_NE(svg.find("class=\"axis-x\" data-bone=\"hips\""), std::string::npos);
+  const Outcome s = run("figure --builtin -q -o -", dir);
+  ASSERT_EQ(s.status, 0);
+  EXPECT_EQ(s.out, svg);
+}
+
 }  // namespace

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <fstream>
 #include <limits>
 
 namespace osteon {
@@ -254,9 +255,13 @@ Result<void> write_glb(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
     if (!a) return a;
   }
 
+  // To our own stream: tinygltf 2.7 reports success on a file it could not open.
+  std::ofstream file(out, std::ios::binary | std::ios::trunc);
+  if (!file) return fail(ErrorKind::io, fmt::format("{}: cannot open for writing", out.string()));
   tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToFile(&model, out.string(), false, true, false, true))
-    return fail(ErrorKind::io, fmt::format("{}: cannot write glTF", out.string()));
+  const bool ok = writer.WriteGltfSceneToStream(&model, file, false, true);
+  file.close();
+  if (!ok || !file) return fail(ErrorKind::io, fmt::format("{}: cannot write glTF", out.string()));
   return {};
 }
 
