@@ -65,8 +65,8 @@ std::string frames_svg(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
   const double scale = options.height_px / height;
   constexpr double kMargin = 70.0, kTitle = 30.0, kLegend = 130.0;
 
-  View front{"front", "front (looking along -Z)", glm::dvec3(1, 0, 0)};
-  View side{"side", "side (looking along -X)", glm::dvec3(0, 0, -1)};
+  View front{"front", "front (along -Z)", glm::dvec3(1, 0, 0)};
+  View side{"side", "side (along -X)", glm::dvec3(0, 0, -1)};
   front.min_right = lo.x;
   side.min_right = -hi.z;
   const double front_w = (hi.x - lo.x) * scale, side_w = (hi.z - lo.z) * scale;
@@ -77,7 +77,7 @@ std::string frames_svg(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
     v->max_y = hi.y;
     v->scale = scale;
   }
-  const double width = std::max(side.x0 + side_w + kMargin, 520.0);  // the legend fits
+  const double width = std::max({side.x0 + side_w + kMargin, side.x0 + 150.0, 520.0});  // titles and legend fit
   const double total_h = kTitle + 2 * kMargin + options.height_px + kLegend;
 
   std::string s;
