@@ -15,6 +15,6 @@ target_link_libraries(osteon_bridge PUBLIC osteon::anatomy osteon::rt_core osteo
 osteon_target_warnings(osteon_bridge)
 
 add_executable(osteon main.cpp)
-target_link_libraries(osteon PRIVATE osteon_bridge osteon::anatomy osteon::rt_core CLI11::CLI11 fmt::fmt)
+target_link_libraries(osteon PRIVATE osteon_bridge osteon::viz osteon::anatomy osteon::rt_core CLI11::CLI11 fmt::fmt)
 osteon_target_warnings(osteon)
 install(TARGETS osteon EXPORT osteonTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
