@@ -18,7 +18,7 @@ using osteon::fw::CanDecoderConfig;
 // Intel: bit i of the value is frame bit (start + i). Motorola: the value's MSB is frame bit
 // `start`; each next bit is one lower in the byte, or bit 7 of the next byte after bit 0.
 std::uint64_t reference_bits(const std::uint8_t* d, unsigned start, unsigned len, bool motorola) {
-  const auto bit = [&](unsigned p) -> std::uint64_t { return (d[p / 8] >> (p % 8)) & 1u; };
+  const auto bit = [&](unsigned p) -> std::uint64_t { return (static_cast<unsigned>(d[p / 8]) >> (p % 8)) & 1u; };
   std::uint64_t v = 0;
   if (!motorola) {
     for (unsigned i = 0; i < len; ++i) v |= bit(start + i) << i;
