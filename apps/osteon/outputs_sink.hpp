@@ -1,0 +1,76 @@
+#pragma once
+// The loop's hand-off to the simulator outputs (osteon::outputs): each cycle's pose becomes one
+// PoseFrame, published to every output (each copies it into its own lock-free ring, or its
+// shared memory seqlock; the I/O happens on the outputs' own threads).
+#include "bridge.hpp"
+
+#include <osteon/outputs/openigtlink.hpp>
+#include <osteon/outputs/output.hpp>
+#include <osteon/outputs/pose_frame.hpp>
+#include <osteon/outputs/pose_lines.hpp>
+#include <osteon/outputs/shm.hpp>
+#include <osteon/outputs/udp.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace osteon::bridge {
+
+struct OutputFlags {
+  std::string poses;  // --poses FILE
+  std::string igtl;   // --igtl [HOST:]PORT
+  std::string udp;    // --udp HOST:PORT
+  std::string shm;    // --shm NAME
+};
+
+class OutputsSink final : public PoseSink {
+ public:
+  static Result<std::unique_ptr<OutputsSink>> create(const OutputFlags& f, const SkeletonModel& model) {
+    auto sink = std::unique_ptr<OutputsSink>(new OutputsSink());
+    auto add = [&](Result<std::unique_ptr<Output>> o) -> Result<void> {
+      if (!o) return std::unexpected(o.error());
+      if (auto ok = (*o)->start(); !ok) return std::unexpected(ok.error());
+      sink->outputs_.push_back(std::move(*o));
+      return {};
+    };
+    const auto& names = model.bone_names;
+    if (!f.poses.empty())
+      if (auto ok = add(make_pose_lines_output({.path = f.poses}, names)); !ok) return std::unexpected(ok.error());
+    if (!f.udp.empty()) {
+      const auto colon = f.udp.rfind(':');
+      if (colon == std::string::npos) return fail(ErrorKind::invalid, fmt::format("--udp {}: expected HOST:PORT", f.udp));
+      UdpOptions u;
+      u.host = f.udp.substr(0, colon);
+      u.port = static_cast<std::uint16_t>(std::stoi(f.udp.substr(colon + 1)));
+      if (auto ok = add(make_udp_output(u, names)); !ok) return std::unexpected(ok.error());
+    }
+    if (!f.igtl.empty()) {
+      OpenIGTLinkOptions o;
+      const auto colon = f.igtl.rfind(':');
+      if (colon != std::string::npos) o.bind_address = f.igtl.substr(0, colon);
+      o.port = static_cast<std::uint16_t>(std::stoi(colon == std::string::npos ? f.igtl : f.igtl.substr(colon + 1)));
+      if (auto ok = add(make_openigtlink_output(o, names)); !ok) return std::unexpected(ok.error());
+    }
+    if (!f.shm.empty())
+      if (auto ok = add(make_shm_output({.name = f.shm}, names)); !ok) return std::unexpected(ok.error());
+    return sink;
+  }
+  ~OutputsSink() override { stop(); }
+  void stop() noexcept {
+    for (auto& o : outputs_) o->stop();
+  }
+  void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept override {
+    frames_.fill(model, state, t_ns, frame_);
+    for (auto& o : outputs_) o->publish(frame_);
+  }
+  [[nodiscard]] const std::vector<std::unique_ptr<Output>>& outputs() const noexcept { return outputs_; }
+
+ private:
+  OutputsSink() = default;
+  std::vector<std::unique_ptr<Output>> outputs_;
+  PoseFrameSource frames_;
+  PoseFrame frame_{};
+};
+
+}  // namespace osteon::bridge
