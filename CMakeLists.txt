@@ -51,6 +51,10 @@ if(OSTEON_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)
 endif()
 
+# ---- Debian packages (cpack -G DEB) and the systemd unit; before tests/ (the package test
+# needs the package's architecture) ----
+include(OsteonPackaging)
+
 if(OSTEON_BUILD_TESTS OR OSTEON_BUILD_BENCHMARKS)
   enable_testing()
   add_subdirectory(tests)

@@ -42,6 +42,7 @@ if(OSTEON_BUILD_TESTS)
     add_subdirectory(cli)
   endif()
   add_subdirectory(consumer)
+  add_subdirectory(package)
 endif()
 
 if(OSTEON_BUILD_BENCHMARKS)
