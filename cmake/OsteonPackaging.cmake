@@ -58,6 +58,9 @@ set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE ${OSTEON_DEB_ARCHITECTURE})
 set(CPACK_DEBIAN_FILE_NAME "osteon_${PROJECT_VERSION}_${OSTEON_DEB_ARCHITECTURE}.deb")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)   # the cross toolchain's strip (CMAKE_STRIP) for cross builds
+# ... and the static libraries lose their debug info (RelWithDebInfo: 40 MB -> a few).
+set(CPACK_OSTEON_STRIP "${CMAKE_STRIP}")
+set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_LIST_DIR}/OsteonStripArchives.cmake)
 
 # Dependencies, explicit: dpkg-shlibdeps needs the target's dpkg database, which a cross build
 # machine need not have. These are the NEEDED entries of /usr/bin/osteon (readelf -d, the same on

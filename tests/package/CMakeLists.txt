@@ -1,7 +1,8 @@
 # Build the Debian package of this build (cpack -G DEB), unpack it into a scratch root and check
 # its control fields, its files, its dependencies against the binary's NEEDED entries, the
-# packaged osteon and the systemd unit. Host-only (label host): it needs dpkg on the build machine
-# and runs the packaged binary; the cross packages are checked by .ci/package.
+# packaged osteon and the systemd unit, and build the find_package consumer against it.
+# Host-only (label host): it needs dpkg on the build machine and runs the packaged binary; the
+# cross packages are checked by .ci/package.
 if(NOT CMAKE_CROSSCOMPILING)
   find_program(OSTEON_DPKG_DEB dpkg-deb)
   find_program(OSTEON_DPKG dpkg)
@@ -20,6 +21,8 @@ if(NOT CMAKE_CROSSCOMPILING)
         -DVERSION=${PROJECT_VERSION}
         -DARCH=${OSTEON_DEB_ARCHITECTURE}
         -DTRIPLET=${CMAKE_LIBRARY_ARCHITECTURE}
+        -DCONSUMER_DIR=${PROJECT_SOURCE_DIR}/tests/consumer/project
+        -DGENERATOR=${CMAKE_GENERATOR}
         "-DSANITIZE=${OSTEON_SANITIZE}"
         -P ${CMAKE_CURRENT_SOURCE_DIR}/run_package.cmake)
     set_tests_properties(osteon_deb_package PROPERTIES LABELS "host" TIMEOUT 600)

@@ -122,3 +122,16 @@ if(SYSTEMD_ANALYZE)
 else()
   message(STATUS "systemd-analyze not found: the unit was checked by text only")
 endif()
+
+# 7. The packaged (debug-stripped) static libraries and CMake config still build a consumer:
+#    tests/consumer/project against the unpacked root's /usr.
+set(extra "")
+if(SANITIZE)
+  string(REPLACE ";" "," san "${SANITIZE}")
+  list(APPEND extra "-DCMAKE_CXX_FLAGS=-fsanitize=${san}" "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${san}")
+endif()
+run(_ ${CMAKE_COMMAND} -S ${CONSUMER_DIR} -B ${WORK_DIR}/consumer -G ${GENERATOR}
+  -DCMAKE_PREFIX_PATH=${root}/usr -DCMAKE_BUILD_TYPE=Release ${extra})
+run(_ ${CMAKE_COMMAND} --build ${WORK_DIR}/consumer)
+run(out ${WORK_DIR}/consumer/consumer)
+message(STATUS "consumer of the packaged libraries said: ${out}")
