@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(osteon VERSION 0.1.0
   DESCRIPTION "Real-time virtual patient skeleton driven by a physical mannequin"
-  LANGUAGES CXX)
+  LANGUAGES C CXX)  # C: the osteon_client library (osteon::client) and its C test
 
 set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -37,12 +37,29 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 if(OSTEON_BUILD_APPS)
   find_package(CLI11 CONFIG REQUIRED)
 endif()
+# OpenIGTLink (libopenigtlink-dev): ON by default for native builds when it is found; OFF when
+# cross compiling (the package cannot be co-installed for a foreign architecture).
+if(CMAKE_CROSSCOMPILING)
+  set(_osteon_igtl_default OFF)
+else()
+  find_package(OpenIGTLink QUIET NO_MODULE)
+  set(_osteon_igtl_default ${OpenIGTLink_FOUND})
+endif()
+option(OSTEON_WITH_OPENIGTLINK "Build the OpenIGTLink output (libopenigtlink-dev)" ${_osteon_igtl_default})
+if(OSTEON_WITH_OPENIGTLINK)
+  find_package(OpenIGTLink REQUIRED NO_MODULE)
+  find_library(OSTEON_OPENIGTLINK_LIBRARY NAMES OpenIGTLink HINTS ${OpenIGTLink_LIBRARY_DIRS} REQUIRED)
+  message(STATUS "OpenIGTLink output: yes (${OSTEON_OPENIGTLINK_LIBRARY}, protocol ${OpenIGTLink_PROTOCOL_VERSION})")
+else()
+  message(STATUS "OpenIGTLink output: no (OSTEON_WITH_OPENIGTLINK=OFF)")
+endif()
 
 add_subdirectory(rt_core)
 add_subdirectory(anatomy)
 add_subdirectory(drivers)
 add_subdirectory(firmware_bridge)
 add_subdirectory(hil_mocks)
+add_subdirectory(outputs)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)
 endif()

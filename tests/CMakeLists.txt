@@ -62,3 +62,29 @@ if(OSTEON_BUILD_TESTS)
   target_compile_definitions(osteon_firmware_bridge_alloc_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(osteon_firmware_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
 endif()
+
+if(OSTEON_BUILD_TESTS)
+  # outputs: test names start with the output (PoseLines, Udp, Shm, OpenIGTLink; ctest -R Shm).
+  # The C client of the shared memory is compiled as C (C99), linking only osteon::client.
+  add_library(osteon_test_shm_client_reader STATIC outputs/shm_client_reader.c)
+  set_source_files_properties(outputs/shm_client_reader.c PROPERTIES LANGUAGE C)
+  set_target_properties(osteon_test_shm_client_reader PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+    C_EXTENSIONS OFF)
+  target_link_libraries(osteon_test_shm_client_reader PUBLIC osteon::client)
+  osteon_target_c_warnings(osteon_test_shm_client_reader)
+  osteon_add_test(osteon_outputs_tests
+    SOURCES outputs/output_test.cpp outputs/udp_test.cpp outputs/pose_lines_test.cpp outputs/shm_test.cpp
+    LIBS osteon::outputs osteon::rt_core osteon::anatomy osteon_test_shm_client_reader nlohmann_json::nlohmann_json
+    LABELS unit)
+  # Its own executable: it replaces the global operator new / delete.
+  osteon_add_test(osteon_outputs_alloc_tests SOURCES outputs/alloc_test.cpp
+    LIBS osteon::outputs osteon::rt_core osteon::anatomy LABELS unit)
+  target_compile_options(osteon_outputs_alloc_tests PRIVATE -Wno-mismatched-new-delete)
+  if(OSTEON_WITH_OPENIGTLINK)
+    # Native only (no libopenigtlink-dev for the cross targets): label host keeps the cross
+    # builds' test counts equal to the native one.
+    osteon_add_test(osteon_outputs_openigtlink_tests SOURCES outputs/openigtlink_test.cpp
+      LIBS osteon::outputs osteon::rt_core osteon::anatomy ${OSTEON_OPENIGTLINK_LIBRARY} LABELS host)
+    target_include_directories(osteon_outputs_openigtlink_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
+  endif()
+endif()
