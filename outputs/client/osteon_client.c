@@ -18,6 +18,7 @@ struct osteon_client {
   size_t mapped;
   uint32_t bone_count;
   uint32_t words; /* pose words the writer updates: header + bone_count bones */
+  uint64_t torn;  /* attempts lost to a concurrent write (diagnostics) */
 };
 
 static void set_err(int* err, int v) {
@@ -100,6 +101,7 @@ osteon_client* osteon_client_open(const char* name, int* err) {
   c->seg = seg;
   c->mapped = (size_t)st.st_size;
   c->bone_count = seg->bone_count;
+  c->torn = 0;
   c->words = (uint32_t)((offsetof(osteon_pose, bones) + c->bone_count * sizeof(osteon_bone_pose)) / 4u);
   set_err(err, OSTEON_OK);
   return c;
@@ -110,10 +112,17 @@ int osteon_client_read(osteon_client* client, osteon_pose* out) {
   if (!client || !out) return OSTEON_ERR_ARGUMENT;
   for (attempt = 0; attempt < OSTEON_CLIENT_RETRIES; ++attempt) {
     uint32_t i;
+    int spin;
     unsigned char* dst = (unsigned char*)out;
-    const uint32_t s1 = __atomic_load_n(&client->seg->sequence, __ATOMIC_ACQUIRE);
+    uint32_t s1 = __atomic_load_n(&client->seg->sequence, __ATOMIC_ACQUIRE);
     if (s1 == 0) return OSTEON_ERR_NO_DATA;
-    if (s1 & 1u) continue; /* the writer is writing */
+    /* The writer is writing (a few microseconds): spin a bounded while for it to finish. */
+    for (spin = 0; (s1 & 1u) && spin < OSTEON_CLIENT_SPINS; ++spin)
+      s1 = __atomic_load_n(&client->seg->sequence, __ATOMIC_ACQUIRE);
+    if (s1 & 1u) {
+      ++client->torn;
+      continue;
+    }
     for (i = 0; i < client->words; ++i) {
       const uint32_t w = __atomic_load_n(&client->seg->pose_words[i], __ATOMIC_RELAXED);
       memcpy(dst + 4u * i, &w, 4);
@@ -123,9 +132,12 @@ int osteon_client_read(osteon_client* client, osteon_pose* out) {
       memset(dst + 4u * client->words, 0, sizeof(osteon_pose) - 4u * client->words);
       return OSTEON_OK;
     }
+    ++client->torn;
   }
   return OSTEON_ERR_BUSY;
 }
+
+uint64_t osteon_client_torn_reads(const osteon_client* client) { return client ? client->torn : 0u; }
 
 uint32_t osteon_client_abi_version(void) { return OSTEON_CLIENT_ABI_VERSION; }
 

@@ -74,6 +74,7 @@ int osteon_test_read_concurrently(const char* name, long reads, osteon_test_stat
       }
     }
   }
+  stats->torn = osteon_client_torn_reads(c);
   free(pose);
   osteon_client_close(c);
   return OSTEON_OK;

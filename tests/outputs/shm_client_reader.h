@@ -24,6 +24,7 @@ typedef struct osteon_test_stats {
   long inconsistent; /* a read mixing two frames (must stay 0) */
   long backwards;    /* seq going back (must stay 0) */
   uint64_t first_seq, last_seq;
+  uint64_t torn; /* attempts the client retried (osteon_client_torn_reads) */
 } osteon_test_stats;
 
 /* Reads `name` `reads` times while another thread writes; checks every read against

@@ -101,16 +101,14 @@ TEST(ShmOutput, ConcurrentReadsNeverMixTwoFrames) {
   (*out)->publish(osteon::test::numbered_frame(0, kBones));
   std::atomic<bool> done{false};
   std::atomic<std::uint64_t> written{0};
-  // Frames prepared up front; the writer cycles through them as fast as it can.
-  std::vector<osteon::PoseFrame> frames;
-  for (std::uint64_t s = 0; s < 64; ++s) frames.push_back(osteon::test::numbered_frame(s, kBones));
+  // The writer: bursts of back-to-back writes (far faster than a 1 kHz loop) with short pauses.
   std::thread writer([&] {
     std::uint64_t s = 1;
+    auto f = std::make_unique<osteon::PoseFrame>();
     while (!done.load(std::memory_order_relaxed)) {
-      osteon::PoseFrame& f = frames[s % frames.size()];
-      f = osteon::test::numbered_frame(s, kBones);
-      (*out)->publish(f);
-      ++s;
+      *f = osteon::test::numbered_frame(s, kBones);
+      (*out)->publish(*f);
+      if (++s % 4 == 0) std::this_thread::sleep_for(std::chrono::microseconds(20));
     }
     written = s;
   });
@@ -124,9 +122,9 @@ TEST(ShmOutput, ConcurrentReadsNeverMixTwoFrames) {
   EXPECT_EQ(st.no_data, 0);
   EXPECT_GT(st.ok, 0);
   EXPECT_EQ(st.ok + st.busy, 20'000);
-  std::printf("[shm concurrent] %ld consistent reads, %ld busy, seq %llu..%llu of %llu written\n", st.ok, st.busy,
-              static_cast<unsigned long long>(st.first_seq), static_cast<unsigned long long>(st.last_seq),
-              static_cast<unsigned long long>(written.load()));
+  std::printf("[shm concurrent] %ld consistent reads, %ld busy, %llu torn attempts retried, seq %llu..%llu of %llu\n",
+              st.ok, st.busy, static_cast<unsigned long long>(st.torn), static_cast<unsigned long long>(st.first_seq),
+              static_cast<unsigned long long>(st.last_seq), static_cast<unsigned long long>(written.load()));
   (*out)->stop();
 }
 

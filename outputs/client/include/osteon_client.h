@@ -10,8 +10,10 @@
  *   osteon_client_close(c);
  *
  * The writer publishes through a seqlock: it never waits for readers. A read copies the pose
- * and retries when the writer was writing meanwhile (a torn read); after OSTEON_CLIENT_RETRIES
- * torn attempts it gives up with OSTEON_ERR_BUSY (the previous *out is then unspecified).
+ * and retries when the writer was writing meanwhile (a torn read); while the writer is mid-write
+ * it spins on the sequence (at most OSTEON_CLIENT_SPINS loads per attempt). After
+ * OSTEON_CLIENT_RETRIES torn attempts it gives up with OSTEON_ERR_BUSY (*out is then
+ * unspecified): bounded work, no lock, no system call, and the writer never waits for it.
  *
  * Pose conventions (as osteon's rt_core): positions in the anatomy's units (metres for the
  * built-in model) in the world frame; rotations are unit quaternions [w, x, y, z]; bones in the
@@ -39,7 +41,8 @@ extern "C" {
 #define OSTEON_SHM_MAGIC 0x4D54534Fu /* "OSTM" as little-endian bytes */
 #define OSTEON_MAX_BONES 64
 #define OSTEON_BONE_NAME_SIZE 32 /* bytes, NUL included: names up to 31 bytes */
-#define OSTEON_CLIENT_RETRIES 1000
+#define OSTEON_CLIENT_RETRIES 100 /* copies torn by a concurrent write before OSTEON_ERR_BUSY */
+#define OSTEON_CLIENT_SPINS 4096  /* loads of the sequence while the writer is mid-write, per try */
 
 /* Bone flags (same values as osteon::kBoneStale / kBoneClamped / kBoneFaulted). */
 #define OSTEON_BONE_STALE 1u
@@ -86,6 +89,8 @@ OSTEON_CLIENT_API osteon_client* osteon_client_open(const char* name, int* err);
 OSTEON_CLIENT_API int osteon_client_read(osteon_client* client, osteon_pose* out);
 /* The ABI version this library reads (OSTEON_CLIENT_ABI_VERSION). */
 OSTEON_CLIENT_API uint32_t osteon_client_abi_version(void);
+/* Attempts lost to concurrent writes since open (diagnostics). */
+OSTEON_CLIENT_API uint64_t osteon_client_torn_reads(const osteon_client* client);
 OSTEON_CLIENT_API uint32_t osteon_client_bone_count(const osteon_client* client);
 /* The name of bone i, or NULL when i >= bone count. Valid until osteon_client_close. */
 OSTEON_CLIENT_API const char* osteon_client_bone_name(const osteon_client* client, uint32_t i);
