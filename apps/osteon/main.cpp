@@ -5,6 +5,7 @@
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
+#include <osteon/outputs/build_info.hpp>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <string>
 
 namespace {
 
@@ -76,7 +78,7 @@ int run_frames(const FramesArgs& a) {
 int main(int argc, char** argv) {
   CLI::App app{"osteon: a patient mannequin drives the virtual skeleton"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "osteon 0.1.0");
+  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary);
 
   FramesArgs fa;
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");

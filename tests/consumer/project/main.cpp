@@ -2,7 +2,9 @@
 #include <osteon/anatomy/generator.hpp>
 #include <osteon/drivers/socketcan.hpp>
 #include <osteon/hil_mocks/mock_transports.hpp>
+#include <osteon/outputs/udp.hpp>
 #include <osteon/rt_core/frame.hpp>
+#include <osteon_client.h>
 
 #include <cstdio>
 
@@ -18,6 +20,8 @@ int main() {
   osteon::CanFrame out[2];
   if (!bus.push(cf) || bus.receive(out) != 1 || out[0].id != 0x10) return 3;
   (void)osteon::open_socketcan({.interface = "vcan0"});  // links the real driver (may fail here)
+  auto udp = osteon::make_udp_output({.port = 9}, {"hips"});  // links the outputs
+  if (!udp || osteon_client_abi_version() != OSTEON_CLIENT_ABI_VERSION) return 4;
   std::printf("%zu bones, hips at y=%.3f\n", frames->size(), (*frames)[0].frame.centre.y);
   return 0;
 }
