@@ -69,8 +69,11 @@ set(CPACK_PRE_BUILD_SCRIPTS ${CMAKE_CURRENT_LIST_DIR}/OsteonStripArchives.cmake)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS
   "libassimp5 (>= 5.2.5~ds0), libtinyobjloader2rc10 (>= 2.0.0~rc10+dfsg), libfmt9 (>= 9.1.0+ds1), \
-libtomlplusplus3 (>= 3.3.0+ds), libhidapi-hidraw0 (>= 0.13.1), libgpiod2 (>= 1.6.3), \
+libtomlplusplus3 (>= 3.3.0+ds), libhidapi-hidraw0 (>= 0.13.1), libgpiod2 (>= 1.6.3), libdraco7 (>= 1.5.5), \
 zlib1g (>= 1:1.2.3.3.dfsg-1), libstdc++6 (>= 12), libgcc-s1 (>= 3.0), libc6 (>= 2.36)")
+if(OSTEON_WITH_OPENIGTLINK)  # native builds only (libopenigtlink-dev has no foreign-arch copy)
+  string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libopenigtlink1.11 (>= 1.11.0)")
+endif()
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 
 # Everything `cmake --install` installs, plus the unit's component.

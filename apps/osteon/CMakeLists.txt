@@ -10,11 +10,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
 
 add_library(osteon_bridge STATIC bridge.cpp ${CMAKE_CURRENT_BINARY_DIR}/reference_data.cpp)
 target_include_directories(osteon_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(osteon_bridge PUBLIC osteon::anatomy osteon::rt_core osteon::firmware_bridge osteon::drivers
+target_link_libraries(osteon_bridge PUBLIC osteon::anatomy osteon::rt_core osteon::firmware_bridge osteon::drivers osteon::outputs
   osteon::hil_mocks PRIVATE fmt::fmt PkgConfig::TOMLPP)
 osteon_target_warnings(osteon_bridge)
 
 add_executable(osteon main.cpp)
-target_link_libraries(osteon PRIVATE osteon_bridge osteon::viz osteon::anatomy osteon::rt_core CLI11::CLI11 fmt::fmt)
+target_link_libraries(osteon PRIVATE osteon_bridge osteon::viz osteon::outputs osteon::anatomy osteon::rt_core CLI11::CLI11 fmt::fmt)
 osteon_target_warnings(osteon)
 install(TARGETS osteon EXPORT osteonTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -10,11 +10,13 @@
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include "bridge.hpp"
+#include "outputs_sink.hpp"
 
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
 #include <osteon/viz/figure.hpp>
 #include <osteon/viz/gltf_export.hpp>
+#include <osteon/outputs/build_info.hpp>
 
 #include <csignal>
 #include <thread>
@@ -26,6 +28,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <string>
 
 namespace {
 
@@ -164,6 +167,7 @@ std::string fmt_ns(std::int64_t ns) {
 struct RunArgs {
   double seconds = 0.0;
   bool quiet = false;
+  osteon::bridge::OutputFlags outputs;
 };
 
 // Runs the loop on its own thread; this thread shows the status, handles signals, and prints
@@ -179,9 +183,14 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
              m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
   for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
+  auto sink = osteon::bridge::OutputsSink::create(a.outputs, *m.model);
+  if (!sink) return report(sink.error());
+  for (const auto& o : (*sink)->outputs())
+    fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
+  osteon::bridge::PoseSink* sinks[] = {sink->get()};
   std::atomic<bool> done{false};
   std::thread rt([&] {
-    osteon::bridge::run_loop(m, *state, m.loop, {}, stats, g_stop, max_cycles);
+    osteon::bridge::run_loop(m, *state, m.loop, sinks, stats, g_stop, max_cycles);
     done.store(true);
   });
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -205,7 +214,13 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
     last = now;
   }
   rt.join();
+  (*sink)->stop();  // the outputs send what is queued
   if (!a.quiet && tty) fmt::print(stderr, "\n");
+  for (const auto& o : (*sink)->outputs()) {
+    const auto c = o->counters();
+    fmt::print(stderr, "osteon: output {}: {} published, {} sent, {} dropped, {} send errors\n", o->kind(), c.published,
+               c.sent, c.dropped, c.send_errors);
+  }
   const std::uint64_t total = stats.latency.total();
   fmt::print(stderr, "osteon: {} cycles, {} overruns, {} readings; wake-up latency p50 {} p99 {} p99.9 {} max {}; worst cycle {}\n",
              stats.cycles.load(), stats.overruns.load(), stats.readings.load(), fmt_ns(stats.latency.percentile(0.5)),
@@ -236,7 +251,7 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
 int main(int argc, char** argv) {
   CLI::App app{"osteon: a patient mannequin drives the virtual skeleton"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "osteon 0.1.0");
+  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary);
 
   FramesArgs fa;
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");
@@ -272,10 +287,18 @@ int main(int argc, char** argv) {
   auto* demo = app.add_subcommand("demo", "the built-in generic skeleton driven by an in-process mock mannequin, walking");
   demo->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until Ctrl-C)");
   demo->add_flag("-q,--quiet", ra.quiet, "no live status");
+  auto add_output_flags = [&](CLI::App* sc) {
+    sc->add_option("--poses", ra.outputs.poses, "write one JSON line per cycle (seq, t, bones) to FILE");
+    sc->add_option("--igtl", ra.outputs.igtl, "serve OpenIGTLink TDATA on [HOST:]PORT (default host 127.0.0.1)");
+    sc->add_option("--udp", ra.outputs.udp, "send the UDP pose stream (docs/udp-pose-stream.md) to HOST:PORT");
+    sc->add_option("--shm", ra.outputs.shm, "publish to POSIX shared memory /osteon-NAME (osteon_client.h)");
+  };
+  add_output_flags(demo);
   auto* run = app.add_subcommand("run", "run the real-time loop on a mannequin config");
   run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
   run->add_flag("-q,--quiet", ra.quiet, "no live status");
+  add_output_flags(run);
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
   bool zero = false;

@@ -11,6 +11,9 @@
 #include <osteon/outputs/shm.hpp>
 #include <osteon/outputs/udp.hpp>
 
+#include <fmt/format.h>
+
+#include <charconv>
 #include <memory>
 #include <string>
 #include <vector>
@@ -26,6 +29,13 @@ struct OutputFlags {
 
 class OutputsSink final : public PoseSink {
  public:
+  static Result<std::uint16_t> port_of(std::string_view flag, std::string_view text) {
+    unsigned v = 0;
+    auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || p != text.data() + text.size() || v > 65535)
+      return fail(ErrorKind::invalid, fmt::format("{} {}: not a port number", flag, text));
+    return static_cast<std::uint16_t>(v);
+  }
   static Result<std::unique_ptr<OutputsSink>> create(const OutputFlags& f, const SkeletonModel& model) {
     auto sink = std::unique_ptr<OutputsSink>(new OutputsSink());
     auto add = [&](Result<std::unique_ptr<Output>> o) -> Result<void> {
@@ -42,14 +52,18 @@ class OutputsSink final : public PoseSink {
       if (colon == std::string::npos) return fail(ErrorKind::invalid, fmt::format("--udp {}: expected HOST:PORT", f.udp));
       UdpOptions u;
       u.host = f.udp.substr(0, colon);
-      u.port = static_cast<std::uint16_t>(std::stoi(f.udp.substr(colon + 1)));
+      auto port = port_of("--udp", std::string_view(f.udp).substr(colon + 1));
+      if (!port) return std::unexpected(port.error());
+      u.port = *port;
       if (auto ok = add(make_udp_output(u, names)); !ok) return std::unexpected(ok.error());
     }
     if (!f.igtl.empty()) {
       OpenIGTLinkOptions o;
       const auto colon = f.igtl.rfind(':');
       if (colon != std::string::npos) o.bind_address = f.igtl.substr(0, colon);
-      o.port = static_cast<std::uint16_t>(std::stoi(colon == std::string::npos ? f.igtl : f.igtl.substr(colon + 1)));
+      auto port = port_of("--igtl", colon == std::string::npos ? std::string_view(f.igtl) : std::string_view(f.igtl).substr(colon + 1));
+      if (!port) return std::unexpected(port.error());
+      o.port = *port;
       if (auto ok = add(make_openigtlink_output(o, names)); !ok) return std::unexpected(ok.error());
     }
     if (!f.shm.empty())

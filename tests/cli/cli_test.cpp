@@ -254,3 +254,25 @@ TEST(CliBridge, CalibrateZeroWritesTheCalibrationFileAtomically) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CliBridge, DemoWritesOnePoseLinePerCycle) {
+  osteon::test::TempDir dir;
+  const auto poses = dir.path() / "poses.jsonl";
+  const Outcome r = run("demo --seconds 0.2 -q --poses " + poses.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::ifstream in(poses);
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j["seq"].get<std::size_t>(), n);
+    EXPECT_EQ(j["bones"].size(), 13u);
+    EXPECT_EQ(j["bones"][0]["rotation"].size(), 4u);
+    ++n;
+  }
+  EXPECT_EQ(n, 200u);
+}
+
+}  // namespace
