@@ -17,4 +17,7 @@ osteon_target_warnings(osteon_bridge)
 add_executable(osteon main.cpp)
 target_link_libraries(osteon PRIVATE osteon_bridge osteon::viz osteon::outputs osteon::anatomy osteon::rt_core CLI11::CLI11 fmt::fmt)
 osteon_target_warnings(osteon)
+# Only the libraries osteon calls end up NEEDED (assimp's config drags in draco and minizip),
+# which keeps the Debian package's Depends exact.
+target_link_options(osteon PRIVATE -Wl,--as-needed)
 install(TARGETS osteon EXPORT osteonTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

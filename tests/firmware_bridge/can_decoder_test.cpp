@@ -33,7 +33,9 @@ std::uint64_t reference_bits(const std::uint8_t* d, unsigned start, unsigned len
 }
 double reference_value(const std::uint8_t* d, unsigned start, unsigned len, bool motorola, bool is_signed) {
   std::uint64_t v = reference_bits(d, start, len, motorola);
-  if (is_signed && len < 64 && ((v >> (len - 1)) & 1u)) return static_cast<double>(static_cast<std::int64_t>(v) - (std::int64_t{1} << len));
+  // Sign extension in unsigned arithmetic (no signed overflow), then the two's-complement value.
+  if (is_signed && len < 64 && ((v >> (len - 1)) & 1u))
+    return static_cast<double>(static_cast<std::int64_t>(v | ~((std::uint64_t{1} << len) - 1u)));
   return is_signed ? static_cast<double>(static_cast<std::int64_t>(v)) : static_cast<double>(v);
 }
 
