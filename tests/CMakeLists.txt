@@ -20,7 +20,7 @@ if(OSTEON_BUILD_TESTS)
     LIBS osteon::rt_core osteon::anatomy LABELS unit)
   target_compile_definitions(osteon_rt_core_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Its own executable: it replaces the global operator new / delete.
-  osteon_add_test(osteon_rt_alloc_tests SOURCES rt_core/alloc_test.cpp
+  osteon_add_test(osteon_rt_alloc_tests SOURCES rt_core/alloc_test.cpp support/alloc_guard.cpp
     LIBS osteon::rt_core osteon::anatomy LABELS unit)
   # GCC sees malloc/free behind the replaced operators once inlined; that pairing is the point.
   target_compile_options(osteon_rt_alloc_tests PRIVATE -Wno-mismatched-new-delete)
@@ -35,7 +35,7 @@ if(OSTEON_BUILD_TESTS)
             drivers/mock_transports_test.cpp
     LIBS osteon::drivers osteon::hil_mocks LABELS unit)
   # Its own executable: it replaces the global operator new / delete.
-  osteon_add_test(osteon_drivers_alloc_tests SOURCES drivers/alloc_test.cpp
+  osteon_add_test(osteon_drivers_alloc_tests SOURCES drivers/alloc_test.cpp support/alloc_guard.cpp
     LIBS osteon::drivers osteon::hil_mocks LABELS unit)
   target_compile_options(osteon_drivers_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   add_subdirectory(viz)
@@ -63,11 +63,11 @@ if(OSTEON_BUILD_TESTS)
   osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp
     LIBS osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy LABELS unit)
   target_compile_definitions(osteon_mannequin_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  osteon_add_test(osteon_pipeline_alloc_tests SOURCES hil_mocks/pipeline_alloc_test.cpp
+  osteon_add_test(osteon_pipeline_alloc_tests SOURCES hil_mocks/pipeline_alloc_test.cpp support/alloc_guard.cpp
     LIBS osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy LABELS unit)
   target_compile_definitions(osteon_pipeline_alloc_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(osteon_pipeline_alloc_tests PRIVATE -Wno-mismatched-new-delete)
-  osteon_add_test(osteon_firmware_bridge_alloc_tests SOURCES firmware_bridge/alloc_test.cpp
+  osteon_add_test(osteon_firmware_bridge_alloc_tests SOURCES firmware_bridge/alloc_test.cpp support/alloc_guard.cpp
     LIBS osteon::firmware_bridge osteon::hil_mocks LABELS unit)
   target_compile_definitions(osteon_firmware_bridge_alloc_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(osteon_firmware_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
@@ -87,7 +87,7 @@ if(OSTEON_BUILD_TESTS)
     LIBS osteon::outputs osteon::rt_core osteon::anatomy osteon_test_shm_client_reader nlohmann_json::nlohmann_json
     LABELS unit)
   # Its own executable: it replaces the global operator new / delete.
-  osteon_add_test(osteon_outputs_alloc_tests SOURCES outputs/alloc_test.cpp
+  osteon_add_test(osteon_outputs_alloc_tests SOURCES outputs/alloc_test.cpp support/alloc_guard.cpp
     LIBS osteon::outputs osteon::rt_core osteon::anatomy LABELS unit)
   target_compile_options(osteon_outputs_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   if(OSTEON_WITH_OPENIGTLINK)

@@ -14,44 +14,13 @@
 #include <cstdlib>
 #include <memory>
 #include <new>
+
+#include "../support/alloc_guard.hpp"
 #include <vector>
 
 namespace {
-std::atomic<bool> g_guard{false};
-std::atomic<std::size_t> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-  if (g_guard.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return ::operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_guard.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(n == 0 ? 1 : n);
-}
-void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return ::operator new(n, t); }
-void operator delete(void* p) noexcept {
-  if (p != nullptr && g_guard.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
-void operator delete[](void* p) noexcept { ::operator delete(p); }
-void operator delete(void* p, std::size_t) noexcept { ::operator delete(p); }
-void operator delete[](void* p, std::size_t) noexcept { ::operator delete(p); }
-
-namespace {
-
+using Guard = osteon::test::AllocGuard;
 using namespace osteon::fw;
-
-struct Guard {
-  Guard() {
-    g_allocations = 0;
-    g_guard = true;
-  }
-  ~Guard() { g_guard = false; }
-  static std::size_t count() { return g_allocations.load(); }
-};
 
 const std::string kData = std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/";
 
