@@ -30,23 +30,33 @@ namespace {
 
 // ---- sources ----
 
+// Receives CAN frames at the recordings' (candump's) microsecond resolution, and records them.
+std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* rec, std::uint16_t index) noexcept {
+  const std::size_t k = t.receive(frames);
+  for (std::size_t i = 0; i < k; ++i) frames[i].t_ns = to_can_resolution(frames[i].t_ns);
+  if (rec != nullptr) rec->can(index, frames.first(k));
+  return k;
+}
+
 class CanSource final : public Source {
  public:
-  CanSource(std::string what, std::unique_ptr<CanTransport> t, fw::CanDecoder d)
-      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)) {}
+  CanSource(std::string what, std::unique_ptr<CanTransport> t, fw::CanDecoder d, std::string interface)
+      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), interface_(std::move(interface)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
     std::size_t n = 0;
-    const std::size_t k = t_->receive(frames_);
+    const std::size_t k = receive_can(*t_, frames_, recorder_, index_);
     for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
     return n;
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
 
  private:
   std::string what_;
   std::unique_ptr<CanTransport> t_;
   fw::CanDecoder d_;
+  std::string interface_;
   std::array<CanFrame, 64> frames_{};
 };
 
@@ -58,6 +68,7 @@ class HidSource final : public Source {
   std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
     std::size_t n = 0;
     const std::size_t k = t_->receive(reports_);
+    if (recorder_ != nullptr) recorder_->hid(index_, std::span<const HidReport>(reports_.data(), k));
     for (std::size_t i = 0; i < k; ++i) {
       const std::size_t got = d_.decode(reports_[i], out.subspan(n));
       if (remap_.empty()) {
@@ -75,6 +86,7 @@ class HidSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  RecordedTransport stream() const override { return {StreamKind::hid, what_}; }
 
  private:
   std::string what_;
@@ -90,6 +102,7 @@ class GpioSource final : public Source {
       : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     const std::size_t k = t_->receive(edges_);
+    if (recorder_ != nullptr) recorder_->gpio(index_, std::span<const GpioEdge>(edges_.data(), k));
     std::size_t n = 0;
     for (auto& d : q_) {
       d.on_edges(std::span<const GpioEdge>(edges_.data(), k));
@@ -99,6 +112,7 @@ class GpioSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  RecordedTransport stream() const override { return {StreamKind::gpio, what_}; }
 
  private:
   std::string what_;
@@ -109,8 +123,8 @@ class GpioSource final : public Source {
 
 class Cia406Source final : public Source {
  public:
-  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<fw::Cia406Config> nodes)
-      : what_(std::move(what)), t_(std::move(t)) {
+  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<fw::Cia406Config> nodes, std::string interface)
+      : what_(std::move(what)), t_(std::move(t)), interface_(std::move(interface)) {
     for (const auto& n : nodes) d_.emplace_back(n);
   }
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
@@ -118,7 +132,7 @@ class Cia406Source final : public Source {
     if (s == LinkState::up && was_ != LinkState::up) start_all(now);  // the bus came up
     was_ = s;
     std::size_t n = 0;
-    const std::size_t k = t_->receive(frames_);
+    const std::size_t k = receive_can(*t_, frames_, recorder_, index_);
     for (std::size_t i = 0; i < k; ++i) {
       for (auto& d : d_) {
         const fw::NmtState before = d.nmt_state();
@@ -132,6 +146,7 @@ class Cia406Source final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
 
  private:
   void start_all(std::int64_t now) noexcept {
@@ -139,6 +154,7 @@ class Cia406Source final : public Source {
   }
   std::string what_;
   std::unique_ptr<CanTransport> t_;
+  std::string interface_;
   std::vector<fw::Cia406Decoder> d_;
   LinkState was_ = LinkState::closed;
   std::array<CanFrame, 64> frames_{};
@@ -153,12 +169,13 @@ class MockSource final : public Source {
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     m_->emit_can(now, bus_, fd_);
     std::size_t n = 0;
-    const std::size_t k = bus_.receive(frames_);
+    const std::size_t k = receive_can(bus_, frames_, recorder_, index_);
     for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
     return n;
   }
   std::string describe() const override { return fmt::format("mock mannequin ({} joints, reference protocol over an in-process {} bus)", m_->joints(), fd_ ? "CAN FD" : "CAN"); }
   LinkState state() const noexcept override { return bus_.state(); }
+  RecordedTransport stream() const override { return {StreamKind::can, "mock0"}; }
 
  private:
   std::unique_ptr<mocks::MockMannequin> m_;
@@ -166,6 +183,59 @@ class MockSource final : public Source {
   bool fd_;
   MockCanBus bus_{256};
   std::array<CanFrame, 64> frames_{};
+};
+
+// The real drivers.
+class DeviceTransports final : public TransportFactory {
+ public:
+  Result<std::unique_ptr<CanTransport>> can(std::size_t, const SocketCanOptions& o, bool mock) override {
+    if (mock) return std::unique_ptr<CanTransport>();  // the mock mannequin brings its own bus
+    auto t = open_socketcan(o);
+    if (!t) return std::unexpected(t.error());
+    return std::unique_ptr<CanTransport>(std::move(*t));
+  }
+  Result<std::unique_ptr<HidTransport>> hid(std::size_t, const HidOptions& o) override {
+    auto t = open_hid(o);
+    if (!t) return std::unexpected(t.error());
+    return std::unique_ptr<HidTransport>(std::move(*t));
+  }
+  Result<std::unique_ptr<GpioTransport>> gpio(std::size_t, const GpioOptions& o) override {
+    auto t = open_gpio(o);
+    if (!t) return std::unexpected(t.error());
+    return std::unique_ptr<GpioTransport>(std::move(*t));
+  }
+};
+
+class ReplayTransports final : public TransportFactory {
+ public:
+  explicit ReplayTransports(Replay& r) : r_(r) {}
+  Result<std::unique_ptr<CanTransport>> can(std::size_t i, const SocketCanOptions& o, bool) override {
+    if (auto ok = check(i, StreamKind::can, o.interface); !ok) return std::unexpected(ok.error());
+    return r_.can_transport(i);
+  }
+  Result<std::unique_ptr<HidTransport>> hid(std::size_t i, const HidOptions&) override {
+    if (auto ok = check(i, StreamKind::hid, {}); !ok) return std::unexpected(ok.error());
+    return r_.hid_transport(i);
+  }
+  Result<std::unique_ptr<GpioTransport>> gpio(std::size_t i, const GpioOptions&) override {
+    if (auto ok = check(i, StreamKind::gpio, {}); !ok) return std::unexpected(ok.error());
+    return r_.gpio_transport(i);
+  }
+
+ private:
+  Result<void> check(std::size_t i, StreamKind k, std::string_view iface) const {
+    const auto& ts = r_.meta().transports;
+    if (i >= ts.size())
+      return fail(ErrorKind::invalid, fmt::format("transports[{}]: the recording has only {} transports", i, ts.size()));
+    if (ts[i].kind != k)
+      return fail(ErrorKind::invalid, fmt::format("transports[{}]: a {} transport in the config, but {} in the recording", i,
+                                                  to_string(k), to_string(ts[i].kind)));
+    if (k == StreamKind::can && ts[i].name != iface)
+      return fail(ErrorKind::invalid, fmt::format("transports[{}]: interface '{}' in the config, but '{}' in the recording", i, iface,
+                                                  ts[i].name));
+    return {};
+  }
+  Replay& r_;
 };
 
 // ---- config ----
@@ -217,7 +287,7 @@ fw::CanDecoderConfig reference_config(const std::vector<std::uint16_t>& channels
 }
 
 Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t index, const SkeletonModel& m,
-                                            const Ctx& c, bool open) {
+                                            const Ctx& c, bool open, TransportFactory& tf) {
   const std::string key = fmt::format("transports[{}]", index);
   const auto kind = t["kind"].value<std::string>();
   if (!kind) return c.err(&t, key + ".kind", "missing: \"mock\", \"can\", \"hid\" or \"gpio\"");
@@ -276,7 +346,15 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
                                             "(kind = \"absolute\", counts_per_rev = 4096)", m.channel_names[ch]));
         enc.push_back({4096.0, cal.zero_offset, cal.direction});
       }
+      if (!open) return std::unique_ptr<Source>();
       auto mm = std::make_unique<mocks::MockMannequin>(std::move(motion), std::move(enc));
+      SocketCanOptions so;
+      so.interface = "mock0";
+      so.fd = fd;
+      auto tr = tf.can(index, so, true);
+      if (!tr) return std::unexpected(tr.error());
+      if (*tr)  // a replay: the recorded frames instead of the mock mannequin
+        return std::unique_ptr<Source>(std::make_unique<CanSource>("replay of the mock mannequin", std::move(*tr), std::move(*dec), "mock0"));
       return std::unique_ptr<Source>(std::make_unique<MockSource>(std::move(mm), std::move(*dec), fd));
     }
     const auto iface = t["interface"].value<std::string>();
@@ -285,10 +363,10 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     SocketCanOptions so;
     so.interface = *iface;
     so.fd = fd;
-    auto tr = open_socketcan(so);
+    auto tr = tf.can(index, so, false);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<CanSource>(fmt::format("SocketCAN {}{}", *iface, fd ? " (FD)" : ""),
-                                                                std::move(*tr), std::move(*dec)));
+                                                                std::move(*tr), std::move(*dec), *iface));
   }
   if (*kind == "hid") {
     std::string map_text(reference_hid_map_text());
@@ -326,7 +404,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       return c.err(&t, key + ".device", "missing (vendor:product[:serial], or path = \"/dev/hidrawN\")");
     }
     if (!open) return std::unique_ptr<Source>();
-    auto tr = open_hid(ho);
+    auto tr = tf.hid(index, ho);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? *t["device"].value<std::string>() : ho.path),
                                                                 std::move(*tr), fw::HidDecoder(std::move(*map)), std::move(remap)));
@@ -356,10 +434,10 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!open) return std::unique_ptr<Source>();
     SocketCanOptions so;
     so.interface = *iface;
-    auto tr = open_socketcan(so);
+    auto tr = tf.can(index, so, false);
     if (!tr) return std::unexpected(tr.error());
     return make_cia406_source(fmt::format("CiA 406 encoders on {} ({} nodes)", *iface, cfgs.size()), std::move(*tr),
-                              std::move(cfgs));
+                              std::move(cfgs), *iface);
   }
   if (*kind == "gpio") {
     const auto chip = t["chip"].value<std::string>();
@@ -390,7 +468,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       decoders.emplace_back(qc);
     }
     if (!open) return std::unique_ptr<Source>();
-    auto tr = open_gpio(go);
+    auto tr = tf.gpio(index, go);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<GpioSource>("GPIO " + *chip, std::move(*tr), std::move(decoders)));
   }
@@ -400,7 +478,9 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
 }  // namespace
 
 Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source, const std::filesystem::path& base,
-                                  bool open) {
+                                  bool open, TransportFactory* factory) {
+  DeviceTransports devices;
+  TransportFactory& tf = factory != nullptr ? *factory : devices;
   toml::table doc;
   try {
     doc = toml::parse(text, source);
@@ -470,16 +550,18 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
   for (std::size_t i = 0; i < ts->size(); ++i) {
     const toml::table* t = (*ts)[i].as_table();
     if (t == nullptr) return c.err(&(*ts)[i], fmt::format("transports[{}]", i), "must be a table");
-    auto s = make_source(*t, i, *m.model, c, open);
+    auto s = make_source(*t, i, *m.model, c, open, tf);
     if (!s) return std::unexpected(s.error());
     if (*s) m.sources.push_back(std::move(*s));
   }
   return m;
 }
 
+std::unique_ptr<TransportFactory> replay_transports(Replay& replay) { return std::make_unique<ReplayTransports>(replay); }
+
 std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                           std::vector<fw::Cia406Config> nodes) {
-  return std::make_unique<Cia406Source>(std::move(what), std::move(link), std::move(nodes));
+                                           std::vector<fw::Cia406Config> nodes, std::string interface) {
+  return std::make_unique<Cia406Source>(std::move(what), std::move(link), std::move(nodes), std::move(interface));
 }
 
 Result<void> reload_calibration(Mannequin& m) {
@@ -513,6 +595,13 @@ Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open)
   const std::string text = text_of(config, ok);
   if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read mannequin config", config.string()));
   return parse_mannequin(text, config.string(), config.parent_path(), open);
+}
+
+Result<Mannequin> load_mannequin(const std::filesystem::path& config, TransportFactory& transports) {
+  bool ok = false;
+  const std::string text = text_of(config, ok);
+  if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read mannequin config", config.string()));
+  return parse_mannequin(text, config.string(), config.parent_path(), true, &transports);
 }
 
 // ---- the loop ----
@@ -561,8 +650,34 @@ void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
 }
 }  // namespace
 
+std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::int64_t wake,
+                      std::span<PoseSink* const> sinks, Recorder* recorder) noexcept {
+  const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+  std::size_t n = 0;
+  for (auto& s : m.sources) n += s->poll(buf.subspan(n), wake);
+  if (recorder != nullptr) recorder->end_cycle(wake);
+  step(model, st, std::span<const Reading>(buf.data(), n), wake);
+  for (auto* sink : sinks) sink->publish(model, st, wake);
+  return n;
+}
+
+namespace {
+const char* link_name(LinkState s) noexcept {
+  switch (s) {
+    case LinkState::up: return "up";
+    case LinkState::error_warning: return "error-warning";
+    case LinkState::error_passive: return "error-passive";
+    case LinkState::bus_off: return "bus-off";
+    case LinkState::down: return "down";
+    case LinkState::closed: return "closed";
+  }
+  return "?";
+}
+}  // namespace
+
 std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions& o, std::span<PoseSink* const> sinks,
-                                  LoopStats& stats, const std::atomic<bool>& stop, std::uint64_t max_cycles) {
+                                  LoopStats& stats, const std::atomic<bool>& stop, std::uint64_t max_cycles,
+                                  const LoopExtras& x) {
   std::vector<std::string> warnings;
 #ifndef OSTEON_SANITIZED
   if (o.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
@@ -587,6 +702,11 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   }
   for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
   std::array<Reading, 1024> readings{};
+  std::array<LinkState, 64> link{};
+  const std::size_t nsrc = std::min(m.sources.size(), link.size());
+  for (std::size_t i = 0; i < nsrc; ++i) link[i] = m.sources[i]->state();
+  std::uint32_t stale_before = 0, faulted_before = 0;
+  std::size_t handoffs = 0;
   const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
   std::int64_t next = now_ns();
   while (!stop.load(std::memory_order_relaxed) && (max_cycles == 0 || stats.cycles.load(std::memory_order_relaxed) < max_cycles)) {
@@ -596,24 +716,73 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
     }
     const std::int64_t wake = now_ns();
     const std::int64_t latency = wake - next;
+    const std::uint64_t cycle = stats.cycles.load(std::memory_order_relaxed);
     stats.latency.add(latency);
     store_max(stats.worst_latency_ns, latency);
+    if (cycle < x.latency_samples.size()) x.latency_samples[cycle] = latency;
     if (latency > period) {  // overrun: count it and re-anchor, never a burst of catch-up cycles
-      stats.overruns.fetch_add(1, std::memory_order_relaxed);
+      const std::uint64_t k = stats.overruns.fetch_add(1, std::memory_order_relaxed);
+      if (x.log != nullptr && (k < 10 || k % 1000 == 0))
+        x.log->log(wake, "overrun #{} at cycle {}: woke {} us late; schedule re-anchored", k + 1, cycle, latency / 1000);
       next = wake;
     }
-    const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
-    std::size_t n = 0;
-    for (auto& s : m.sources) n += s->poll(std::span<Reading>(readings).subspan(n), wake);
-    step(model, st, std::span<const Reading>(readings.data(), n), wake);
-    for (auto* sink : sinks) sink->publish(model, st, wake);
-    store_max(stats.worst_cycle_ns, now_ns() - wake);
+    const std::size_t n = run_cycle(m, st, readings, wake, sinks, x.recorder);
+    const std::int64_t handed = now_ns();
+    store_max(stats.worst_cycle_ns, handed - wake);
+    if (n > 0) {
+      std::int64_t earliest = readings[0].t_ns;
+      for (std::size_t i = 1; i < n; ++i) earliest = std::min(earliest, readings[i].t_ns);
+      const std::int64_t h = handed - earliest;
+      stats.handoff.add(h);
+      store_max(stats.worst_handoff_ns, h);
+      if (handoffs < x.handoff_samples.size()) x.handoff_samples[handoffs] = h;
+      ++handoffs;
+    }
     stats.readings.fetch_add(n, std::memory_order_relaxed);
     stats.stale_channels.store(st.counters.stale_channels, std::memory_order_relaxed);
     stats.faulted_channels.store(st.counters.faulted_channels, std::memory_order_relaxed);
+    if (x.log != nullptr) {
+      for (std::size_t i = 0; i < nsrc; ++i) {
+        const LinkState s = m.sources[i]->state();
+        if (s != link[i]) x.log->log(wake, "transports[{}]: link {} -> {}", i, link_name(link[i]), link_name(s));
+        link[i] = s;
+      }
+      if (st.counters.stale_channels != stale_before || st.counters.faulted_channels != faulted_before)
+        x.log->log(wake, "channels: {} stale, {} faulted (were {}, {})", st.counters.stale_channels, st.counters.faulted_channels,
+                   stale_before, faulted_before);
+    }
+    stale_before = st.counters.stale_channels;
+    faulted_before = st.counters.faulted_channels;
     stats.cycles.fetch_add(1, std::memory_order_relaxed);
   }
   return warnings;
+}
+
+Result<std::uint64_t> run_replay(Mannequin& m, Replay& replay, PoseState& st, std::span<PoseSink* const> sinks,
+                                 const ReplayOptions& o, const std::atomic<bool>& stop) {
+  if (m.sources.size() != replay.meta().transports.size())
+    return fail(ErrorKind::invalid, fmt::format("{}: {} transports, but the recording has {}", m.source, m.sources.size(),
+                                                replay.meta().transports.size()));
+  std::array<Reading, 1024> readings{};
+  std::uint64_t cycles = 0;
+  std::int64_t first_wake = 0, start = now_ns();
+  while (!stop.load(std::memory_order_relaxed)) {
+    auto more = replay.next_cycle();
+    if (!more) return std::unexpected(more.error());
+    if (!*more) break;
+    const std::int64_t wake = replay.wake_ns();
+    if (cycles == 0) first_wake = wake;
+    if (o.speed > 0) {  // pace the cycles as recorded (scaled)
+      const auto due = start + static_cast<std::int64_t>(static_cast<double>(wake - first_wake) / o.speed);
+      const timespec ts = to_ts(due);
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+    }
+    for (auto* sink : sinks) sink->wait_for_room();  // a replay loses no output frame
+    run_cycle(m, st, readings, wake, sinks, nullptr);
+    ++cycles;
+  }
+  return cycles;
 }
 
 }  // namespace osteon::bridge

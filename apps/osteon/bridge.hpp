@@ -1,6 +1,9 @@
 #pragma once
 // The bridge: a mannequin config (TOML, docs/mannequin-config.md) turned into a running loop:
 // anatomy -> frames -> SkeletonModel; transports + decoders -> readings; step -> pose -> outputs.
+#include <osteon/drivers/gpio.hpp>
+#include <osteon/drivers/hid.hpp>
+#include <osteon/drivers/socketcan.hpp>
 #include <osteon/firmware_bridge/can_decoder.hpp>
 #include <osteon/firmware_bridge/cia406.hpp>
 #include <osteon/firmware_bridge/hid_map.hpp>
@@ -8,6 +11,9 @@
 #include <osteon/hil_mocks/mock_mannequin.hpp>
 #include <osteon/rt_core/rig_config.hpp>
 #include <osteon/rt_core/step.hpp>
+
+#include "recording.hpp"
+#include "rt_log.hpp"
 
 #include <array>
 #include <atomic>
@@ -29,7 +35,31 @@ class Source {
   virtual std::size_t poll(std::span<Reading> out, std::int64_t now_ns) noexcept = 0;
   [[nodiscard]] virtual std::string describe() const = 0;
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
+  // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
+  [[nodiscard]] virtual RecordedTransport stream() const = 0;
+  // From now on every raw item it reads goes to `r` as transport `index` (nullptr: stop).
+  void attach_recorder(Recorder* r, std::uint16_t index) noexcept {
+    recorder_ = r;
+    index_ = index;
+  }
+
+ protected:
+  Recorder* recorder_ = nullptr;
+  std::uint16_t index_ = 0;
 };
+
+// Where the sources get their transports: the real drivers (default), or a replay.
+class TransportFactory {
+ public:
+  virtual ~TransportFactory() = default;
+  // `index`: the transport's position in the config; `mock`: a kind = "mock" transport.
+  virtual Result<std::unique_ptr<CanTransport>> can(std::size_t index, const SocketCanOptions& o, bool mock) = 0;
+  virtual Result<std::unique_ptr<HidTransport>> hid(std::size_t index, const HidOptions& o) = 0;
+  virtual Result<std::unique_ptr<GpioTransport>> gpio(std::size_t index, const GpioOptions& o) = 0;
+};
+// Replay transports: each hands out what the recording's transport of the same index read in
+// the current cycle. Fails when a config transport does not match the recording's.
+[[nodiscard]] std::unique_ptr<TransportFactory> replay_transports(Replay& replay);
 
 struct LoopOptions {
   double rate_hz = 1000.0;
@@ -65,12 +95,14 @@ struct Mannequin {
 // transports unless `open_devices` is false (`osteon check`). Errors carry file, line and key.
 [[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open_devices = true);
 [[nodiscard]] Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source,
-                                                const std::filesystem::path& base_dir, bool open_devices = true);
+                                                const std::filesystem::path& base_dir, bool open_devices = true,
+                                                TransportFactory* transports = nullptr);
+[[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, TransportFactory& transports);
 // CiA 406 (CANopen) absolute encoders on one CAN interface, by configuration only: NMT "start
 // remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),
 // the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
 [[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                                         std::vector<fw::Cia406Config> nodes);
+                                                         std::vector<fw::Cia406Config> nodes, std::string interface = "can0");
 
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
@@ -100,6 +132,18 @@ struct LoopStats {
   std::atomic<std::uint32_t> faulted_channels{0};
   std::atomic<std::uint64_t> readings{0};
   LatencyHistogram latency;
+  // Reading -> pose hand-off: from the earliest reading's timestamp of a cycle to the moment
+  // its pose was handed to the sinks.
+  LatencyHistogram handoff;
+  std::atomic<std::int64_t> worst_handoff_ns{0};
+};
+
+// Optional extras of a run: a recorder, the real-time log, raw sample buffers (the bench).
+struct LoopExtras {
+  Recorder* recorder = nullptr;
+  RtLog* log = nullptr;
+  std::span<std::int64_t> latency_samples;  // wake-up latency of cycle k, while k < size
+  std::span<std::int64_t> handoff_samples;  // reading -> hand-off of the k-th cycle with readings
 };
 
 // Called once per cycle from the real-time thread after step: must not block or allocate.
@@ -107,12 +151,28 @@ class PoseSink {
  public:
   virtual ~PoseSink() = default;
   virtual void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept = 0;
+  // Not real-time (the replay): waits until the next publish will not drop for lack of room.
+  virtual void wait_for_room() {}
 };
 
 // Runs the loop until `stop` is set or `max_cycles` (0: no limit) cycles ran. Prints one-line
 // warnings for what it could not get (SCHED_FIFO, mlockall, affinity). Returns the warnings.
 std::vector<std::string> run_loop(Mannequin& m, PoseState& state, const LoopOptions& options,
                                   std::span<PoseSink* const> sinks, LoopStats& stats, const std::atomic<bool>& stop,
-                                  std::uint64_t max_cycles = 0);
+                                  std::uint64_t max_cycles = 0, const LoopExtras& extras = {});
+
+// One cycle, as the loop and the replay run it: poll every source at `wake`, step, publish.
+// Returns the number of readings. noexcept, no allocation.
+std::size_t run_cycle(Mannequin& m, PoseState& state, std::span<Reading> buffer, std::int64_t wake,
+                      std::span<PoseSink* const> sinks, Recorder* recorder) noexcept;
+
+struct ReplayOptions {
+  double speed = 1.0;  // 0: as fast as possible
+};
+// Feeds a recording through the mannequin's sources (built with replay_transports) cycle by
+// cycle at the recorded wake times. Returns the cycles replayed; errors name file and line.
+[[nodiscard]] Result<std::uint64_t> run_replay(Mannequin& m, Replay& replay, PoseState& state,
+                                               std::span<PoseSink* const> sinks, const ReplayOptions& options,
+                                               const std::atomic<bool>& stop);
 
 }  // namespace osteon::bridge

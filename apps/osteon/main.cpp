@@ -168,7 +168,16 @@ struct RunArgs {
   double seconds = 0.0;
   bool quiet = false;
   osteon::bridge::OutputFlags outputs;
+  std::string record;          // --record DIR
+  double record_max_mb = 1024;  // --record-max-mb
+  std::string config_path;     // for the recording's meta
 };
+
+void print_rt_log(osteon::bridge::RtLog& log, bool tty) {
+  log.drain([&](const osteon::bridge::RtLogMessage& msg) {
+    fmt::print(stderr, "{}osteon: [{:.3f}] {}\n", tty ? "\r\33[K" : "", static_cast<double>(msg.t_ns) * 1e-9, msg.view());
+  });
+}
 
 // Runs the loop on its own thread; this thread shows the status, handles signals, and prints
 // the summary with the wake-up latency histogram at the end.
@@ -188,9 +197,28 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
   for (const auto& o : (*sink)->outputs())
     fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
   osteon::bridge::PoseSink* sinks[] = {sink->get()};
+  std::unique_ptr<osteon::bridge::Recorder> recorder;
+  if (!a.record.empty()) {
+    osteon::bridge::RecorderOptions ro;
+    ro.dir = a.record;
+    ro.max_bytes = static_cast<std::uint64_t>(a.record_max_mb * 1024 * 1024);
+    ro.config = a.config_path;
+    ro.rate_hz = m.loop.rate_hz;
+    std::vector<osteon::bridge::RecordedTransport> streams;
+    for (const auto& s : m.sources) streams.push_back(s->stream());
+    auto r = osteon::bridge::Recorder::start(ro, std::move(streams));
+    if (!r) return report(r.error());
+    recorder = std::move(*r);
+    for (std::size_t i = 0; i < m.sources.size(); ++i) m.sources[i]->attach_recorder(recorder.get(), static_cast<std::uint16_t>(i));
+    fmt::print(stderr, "osteon: recording the raw input to {} (at most {:.0f} MB)\n", a.record, a.record_max_mb);
+  }
+  osteon::bridge::RtLog rtlog;
+  osteon::bridge::LoopExtras extras;
+  extras.recorder = recorder.get();
+  extras.log = &rtlog;
   std::atomic<bool> done{false};
   std::thread rt([&] {
-    osteon::bridge::run_loop(m, *state, m.loop, sinks, stats, g_stop, max_cycles);
+    osteon::bridge::run_loop(m, *state, m.loop, sinks, stats, g_stop, max_cycles, extras);
     done.store(true);
   });
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -198,6 +226,7 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
   auto last = std::chrono::steady_clock::now();
   while (!done.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    print_rt_log(rtlog, tty);
     if (g_reload.exchange(false)) {
       auto ok = osteon::bridge::reload_calibration(m);
       fmt::print(stderr, "{}osteon: SIGHUP: {}\n", tty ? "\n" : "", ok ? "calibration reloaded" : ok.error().message);
@@ -206,14 +235,23 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
     if (a.quiet || now - last < std::chrono::seconds(1)) continue;
     const double dt = std::chrono::duration<double>(now - last).count();
     const std::uint64_t c = stats.cycles.load();
-    fmt::print(stderr, "{}rate {:7.1f} Hz | wake-up p99 {:>9} max {:>9} | worst cycle {:>9} | overruns {} | stale {} | faulted {}{}",
+    std::uint64_t clients = 0;
+    for (const auto& o : (*sink)->outputs()) clients += o->counters().clients;
+    fmt::print(stderr, "{}rate {:7.1f} Hz | wake-up p99 {:>9} max {:>9} | worst cycle {:>9} | overruns {} | stale {} | faulted {} | clients {}{}",
                tty ? "\r" : "", static_cast<double>(c - last_cycles) / dt, fmt_ns(stats.latency.percentile(0.99)),
                fmt_ns(stats.worst_latency_ns.load()), fmt_ns(stats.worst_cycle_ns.load()), stats.overruns.load(),
-               stats.stale_channels.load(), stats.faulted_channels.load(), tty ? "   " : "\n");
+               stats.stale_channels.load(), stats.faulted_channels.load(), clients, tty ? "   " : "\n");
     last_cycles = c;
     last = now;
   }
   rt.join();
+  print_rt_log(rtlog, tty);
+  if (recorder) {
+    recorder->stop();
+    const auto rc = recorder->counters();
+    fmt::print(stderr, "osteon: recording {}: {} cycles, {} items, {} lost, {:.1f} MB{}\n", a.record, rc.cycles, rc.items, rc.lost,
+               static_cast<double>(rc.bytes) / 1048576.0, rc.truncated ? " (stopped at the size limit)" : "");
+  }
   (*sink)->stop();  // the outputs send what is queued
   if (!a.quiet && tty) fmt::print(stderr, "\n");
   for (const auto& o : (*sink)->outputs()) {
@@ -226,6 +264,8 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
              stats.cycles.load(), stats.overruns.load(), stats.readings.load(), fmt_ns(stats.latency.percentile(0.5)),
              fmt_ns(stats.latency.percentile(0.99)), fmt_ns(stats.latency.percentile(0.999)),
              fmt_ns(stats.worst_latency_ns.load()), fmt_ns(stats.worst_cycle_ns.load()));
+  fmt::print(stderr, "osteon: reading -> pose hand-off: p50 {} max {}\n", fmt_ns(stats.handoff.percentile(0.5)),
+             fmt_ns(stats.worst_handoff_ns.load()));
   fmt::print(stderr, "osteon: wake-up latency histogram (cycles per bucket):\n");
   for (std::size_t k = 0; k < stats.latency.buckets.size(); ++k) {
     const std::uint64_t n = stats.latency.buckets[k].load();
@@ -245,6 +285,30 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
   return 0;
 }
 
+int run_replay_cmd(const std::string& dir, const std::string& config, double speed, const RunArgs& a) {
+  auto replay = osteon::bridge::Replay::open(dir);
+  if (!replay) return report(replay.error());
+  auto factory = osteon::bridge::replay_transports(**replay);
+  auto m = osteon::bridge::load_mannequin(config, *factory);
+  if (!m) return report(m.error());
+  auto state = std::make_unique<osteon::PoseState>(*m->model);
+  auto sink = osteon::bridge::OutputsSink::create(a.outputs, *m->model);
+  if (!sink) return report(sink.error());
+  osteon::bridge::PoseSink* sinks[] = {sink->get()};
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  auto n = osteon::bridge::run_replay(*m, **replay, *state, sinks, {.speed = speed}, g_stop);
+  (*sink)->stop();
+  if (!n) return report(n.error());
+  if (!a.quiet) {
+    fmt::print(stderr, "osteon: replayed {} cycles of {} through {}\n", *n, dir, config);
+    for (const auto& o : (*sink)->outputs()) {
+      const auto c = o->counters();
+      fmt::print(stderr, "osteon: output {}: {} published, {} sent, {} dropped\n", o->kind(), c.published, c.sent, c.dropped);
+    }
+  }
+  return 0;
+}
 
 }  // namespace
 
@@ -294,11 +358,27 @@ int main(int argc, char** argv) {
     sc->add_option("--shm", ra.outputs.shm, "publish to POSIX shared memory /osteon-NAME (osteon_client.h)");
   };
   add_output_flags(demo);
+  auto add_record_flags = [&](CLI::App* sc) {
+    sc->add_option("--record", ra.record, "keep the raw input traffic in DIR (docs/recording.md)");
+    sc->add_option("--record-max-mb", ra.record_max_mb, "stop recording at this size (MB, all logs)")->check(CLI::PositiveNumber);
+  };
+  add_record_flags(demo);
   auto* run = app.add_subcommand("run", "run the real-time loop on a mannequin config");
   run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
   run->add_flag("-q,--quiet", ra.quiet, "no live status");
   add_output_flags(run);
+  add_record_flags(run);
+  std::string replay_dir;
+  double replay_speed = 1.0;
+  bool replay_afap = false;
+  auto* replay = app.add_subcommand("replay", "feed a recording through a config's decoding and core");
+  replay->add_option("dir", replay_dir, "the recording (osteon run --record DIR)")->required();
+  replay->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
+  auto* speed_opt = replay->add_option("--speed", replay_speed, "play at this multiple of the recorded speed")->check(CLI::PositiveNumber);
+  replay->add_flag("--as-fast-as-possible", replay_afap, "do not pace the cycles")->excludes(speed_opt);
+  replay->add_flag("-q,--quiet", ra.quiet, "no summary");
+  add_output_flags(replay);
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
   bool zero = false;
@@ -324,13 +404,16 @@ int main(int argc, char** argv) {
     if (*demo) {
       auto m = osteon::bridge::parse_mannequin(osteon::bridge::demo_config_text(), "<built-in demo>", ".");
       if (!m) return report(m.error());
+      ra.config_path = "<built-in demo> (examples/demo-mannequin.toml)";
       return run_mannequin(*m, ra);
     }
     if (*run) {
       auto m = osteon::bridge::load_mannequin(config);
       if (!m) return report(m.error());
+      ra.config_path = std::filesystem::absolute(config).string();
       return run_mannequin(*m, ra);
     }
+    if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
     if (*check) {
       auto m = osteon::bridge::load_mannequin(config, false);
       if (!m) return report(m.error());

@@ -14,6 +14,8 @@
 #include <fmt/format.h>
 
 #include <charconv>
+#include <chrono>
+#include <thread>
 #include <memory>
 #include <string>
 #include <vector>
@@ -77,6 +79,16 @@ class OutputsSink final : public PoseSink {
   void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept override {
     frames_.fill(model, state, t_ns, frame_);
     for (auto& o : outputs_) o->publish(frame_);
+  }
+  void wait_for_room() override {
+    for (auto& o : outputs_) {
+      if (o->kind() != "pose-lines" && o->kind() != "udp") continue;  // (shm never queues; OpenIGTLink serves whoever keeps up)
+      for (int i = 0; i < 20000; ++i) {  // at most 2 s, then the frame may be dropped (and counted)
+        const auto c = o->counters();
+        if (c.published - std::min(c.published, c.sent + c.send_errors) < 32) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
+      }
+    }
   }
   [[nodiscard]] const std::vector<std::unique_ptr<Output>>& outputs() const noexcept { return outputs_; }
 
