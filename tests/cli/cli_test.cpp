@@ -7,6 +7,10 @@
 #include <array>
 #include <cstdio>
 #include <sys/wait.h>
+#include <csignal>
+#include <ctime>
+#include <unistd.h>
+#include <algorithm>
 
 namespace {
 using osteon::test::TempDir;
@@ -273,6 +277,128 @@ TEST(CliBridge, DemoWritesOnePoseLinePerCycle) {
     ++n;
   }
   EXPECT_EQ(n, 200u);
+}
+
+}  // namespace
+
+// ---- record and replay through the executable ----
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+std::size_t count_lines(const std::filesystem::path& p) {
+  const std::string s = slurp(p);
+  return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
+}
+std::string demo_config() { return (std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml").string(); }
+
+TEST(CliRecord, DemoRecordThenReplayGivesBitIdenticalPoseLines) {
+  osteon::test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  const Outcome live = run("demo --seconds 0.5 -q --record " + rec.string() + " --poses " + (dir.path() / "live.jsonl").string(), dir);
+  ASSERT_EQ(live.status, 0) << live.err;
+  EXPECT_NE(live.err.find("recording " + rec.string() + ": 500 cycles"), std::string::npos) << live.err;
+  EXPECT_EQ(count_lines(rec / "cycles.log"), 500u);
+  for (const char* mode : {"--as-fast-as-possible", "--speed 8"}) {
+    const auto out = dir.path() / "replay.jsonl";
+    const Outcome r = run("replay " + rec.string() + " " + demo_config() + " " + mode + " --poses " + out.string(), dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("replayed 500 cycles"), std::string::npos) << r.err;
+    const std::string a = slurp(dir.path() / "live.jsonl"), b = slurp(out);
+    EXPECT_EQ(count_lines(out), 500u);
+    EXPECT_TRUE(a == b) << mode << ": the replay's pose lines differ from the live run's";
+  }
+}
+
+TEST(CliRecord, PythonCanReadsTheCanLog) {
+  osteon::test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  const Outcome live = run("demo --seconds 0.3 -q --record " + rec.string(), dir);
+  ASSERT_EQ(live.status, 0) << live.err;
+  // python-can (python3-can), an independent reader of the candump -L format; Debian's
+  // interpreter by path (a pyenv or venv python3 earlier in PATH would not see python3-can).
+  const auto script = dir.write("read.py", R"(import sys, can
+n = 0; last = 0.0; ids = set()
+for m in can.CanutilsLogReader(sys.argv[1]):
+    assert m.channel == "mock0", m.channel
+    assert not m.is_extended_id and not m.is_fd and m.dlc == 8, m
+    assert m.timestamp >= last, (m.timestamp, last)
+    last = m.timestamp; ids.add(m.arbitration_id); n += 1
+print(n, " ".join("%X" % i for i in sorted(ids)))
+)");
+  const std::string cmd = "/usr/bin/python3 " + script.string() + " " + (rec / "can.log").string() + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  std::array<char, 4096> buf{};
+  std::size_t k = 0;
+  while ((k = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), k);
+  ASSERT_EQ(pclose(p), 0) << out << "(python3-can missing? bash .ci/install-deps installs it)";
+  // Every frame of every cycle: the cycles log says how many.
+  std::size_t frames = 0;
+  std::ifstream cyc(rec / "cycles.log");
+  std::int64_t wake = 0, c = 0, lost = 0;
+  while (cyc >> wake >> c >> lost) frames += static_cast<std::size_t>(c);
+  EXPECT_GT(frames, 0u);
+  EXPECT_EQ(out, std::to_string(frames) + " 100 101 102 103 104 105 106 107\n");
+}
+
+std::int64_t monotonic_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+TEST(CliRecord, SigkillLosesAtMostTheLastSecond) {
+  osteon::test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  const std::string cmd = "exec " + osteon_command() + " demo --seconds 120 -q --record " + rec.string() + " 2>/dev/null";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until a good second of cycles is on disk (whatever the machine's speed), then kill.
+  for (int i = 0; i < 600 && count_lines(rec / "cycles.log") < 1500; ++i) usleep(50'000);
+  ASSERT_GE(count_lines(rec / "cycles.log"), 1500u) << "the recording did not grow";
+  const std::int64_t kill_ns = monotonic_ns();
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFSIGNALED(st));
+  // Everything but possibly one cut line parses, and the log reaches to within 1 s of the kill.
+  std::ifstream cyc(rec / "cycles.log");
+  std::string line, last_complete;
+  while (std::getline(cyc, line))
+    if (!cyc.eof()) last_complete = line;
+  ASSERT_FALSE(last_complete.empty());
+  const std::int64_t last_wake = std::stoll(last_complete.substr(0, last_complete.find(' ')));
+  EXPECT_GE(last_wake, kill_ns - 1'000'000'000) << "more than the last second was lost";
+  EXPECT_LE(last_wake, kill_ns);
+  // And the cut recording replays up to its last complete cycle.
+  const Outcome r = run("replay " + rec.string() + " " + demo_config() + " --as-fast-as-possible", dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("replayed "), std::string::npos) << r.err;
+}
+
+TEST(CliRecord, ReplayOfABadRecordingExitsTwoNamingFileAndLine) {
+  osteon::test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  ASSERT_EQ(run("demo --seconds 0.05 -q --record " + rec.string(), dir).status, 0);
+  std::string can = slurp(rec / "can.log");
+  const auto second = can.find('\n') + 1;
+  can.replace(can.find('#', second), 1, "?");
+  std::ofstream(rec / "can.log", std::ios::binary) << can;
+  const Outcome r = run("replay " + rec.string() + " " + demo_config() + " --as-fast-as-possible", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("can.log:2:"), std::string::npos) << r.err;
+  // A config whose transports are not the recording's.
+  const Outcome w = run("replay " + rec.string() + " " + (std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/hid-mannequin.toml").string(), dir);
+  EXPECT_EQ(w.status, 2);
+  EXPECT_NE(w.err.find("transports[0]"), std::string::npos) << w.err;
 }
 
 }  // namespace
