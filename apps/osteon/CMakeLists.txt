@@ -8,7 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/firmware_bridge/data/osteon-mannequin-hid.toml
   ${PROJECT_SOURCE_DIR}/examples/demo-mannequin.toml)
 
-add_library(osteon_bridge STATIC bridge.cpp recording.cpp ${CMAKE_CURRENT_BINARY_DIR}/reference_data.cpp)
+add_library(osteon_bridge STATIC bridge.cpp recording.cpp bench.cpp ${CMAKE_CURRENT_BINARY_DIR}/reference_data.cpp)
 target_include_directories(osteon_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(osteon_bridge PUBLIC osteon::anatomy osteon::rt_core osteon::firmware_bridge osteon::drivers osteon::outputs
   osteon::hil_mocks PRIVATE fmt::fmt PkgConfig::TOMLPP)

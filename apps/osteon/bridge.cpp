@@ -706,7 +706,6 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   const std::size_t nsrc = std::min(m.sources.size(), link.size());
   for (std::size_t i = 0; i < nsrc; ++i) link[i] = m.sources[i]->state();
   std::uint32_t stale_before = 0, faulted_before = 0;
-  std::size_t handoffs = 0;
   const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
   std::int64_t next = now_ns();
   while (!stop.load(std::memory_order_relaxed) && (max_cycles == 0 || stats.cycles.load(std::memory_order_relaxed) < max_cycles)) {
@@ -733,10 +732,12 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
       std::int64_t earliest = readings[0].t_ns;
       for (std::size_t i = 1; i < n; ++i) earliest = std::min(earliest, readings[i].t_ns);
       const std::int64_t h = handed - earliest;
+      if (!x.handoff_samples.empty()) {
+        const std::uint64_t k = stats.handoff.total();
+        if (k < x.handoff_samples.size()) x.handoff_samples[k] = h;
+      }
       stats.handoff.add(h);
       store_max(stats.worst_handoff_ns, h);
-      if (handoffs < x.handoff_samples.size()) x.handoff_samples[handoffs] = h;
-      ++handoffs;
     }
     stats.readings.fetch_add(n, std::memory_order_relaxed);
     stats.stale_channels.store(st.counters.stale_channels, std::memory_order_relaxed);

@@ -10,6 +10,7 @@
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include "bridge.hpp"
+#include "bench.hpp"
 #include "outputs_sink.hpp"
 
 #include <osteon/anatomy/frames.hpp>
@@ -379,6 +380,14 @@ int main(int argc, char** argv) {
   replay->add_flag("--as-fast-as-possible", replay_afap, "do not pace the cycles")->excludes(speed_opt);
   replay->add_flag("-q,--quiet", ra.quiet, "no summary");
   add_output_flags(replay);
+  osteon::bridge::BenchOptions bo;
+  bool bench_json = false;
+  std::string bench_svg;
+  auto* bench = app.add_subcommand("bench", "osteon's loop wake-up latency against a bare clock_nanosleep loop, same run");
+  bench->add_option("--seconds", bo.seconds, "seconds of each loop (default 10)")->check(CLI::Range(0.01, 86400.0));
+  bench->add_option("--rate", bo.rate_hz, "loop rate in Hz (default 1000)")->check(CLI::Range(1.0, 20000.0));
+  bench->add_flag("--json", bench_json, "print the result as JSON on stdout");
+  bench->add_option("--svg", bench_svg, "draw the latency histogram (both loops) to FILE");
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
   bool zero = false;
@@ -412,6 +421,28 @@ int main(int argc, char** argv) {
       if (!m) return report(m.error());
       ra.config_path = std::filesystem::absolute(config).string();
       return run_mannequin(*m, ra);
+    }
+    if (*bench) {
+      auto m = osteon::bridge::parse_mannequin(osteon::bridge::demo_config_text(), "<built-in demo>", ".");
+      if (!m) return report(m.error());
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      fmt::print(stderr, "osteon bench: {:.0f} s of each loop at {:.0f} Hz (the built-in demo mannequin)...\n", bo.seconds, bo.rate_hz);
+      auto r = osteon::bridge::run_bench(*m, {}, bo, g_stop);
+      if (bench_json)
+        fmt::print("{}", osteon::bridge::bench_json(r));
+      else
+        fmt::print("{}", osteon::bridge::bench_text(r));
+      if (!bench_svg.empty()) {
+        std::ofstream out(bench_svg, std::ios::binary);
+        out << osteon::bridge::bench_svg(r);
+        if (!out) {
+          fmt::print(stderr, "osteon: {}: cannot write\n", bench_svg);
+          return kBadInput;
+        }
+        fmt::print(stderr, "osteon: wrote {}\n", bench_svg);
+      }
+      return 0;
     }
     if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
     if (*check) {
