@@ -402,3 +402,97 @@ TEST(CliRecord, ReplayOfABadRecordingExitsTwoNamingFileAndLine) {
 }
 
 }  // namespace
+
+// ---- osteon bench, and SIGHUP in osteon run ----
+namespace {
+
+TEST(CliBench, JsonAndSvgCarryBothLoops) {
+  osteon::test::TempDir dir;
+  const auto svg = dir.path() / "bench.svg";
+  const Outcome r = run("bench --seconds 0.3 --json --svg " + svg.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* loop : {"bare", "osteon"}) {
+    EXPECT_EQ(j[loop]["samples"].get<int>(), 300) << loop;
+    EXPECT_LE(j[loop]["p50_ns"].get<std::int64_t>(), j[loop]["p99_ns"].get<std::int64_t>());
+    EXPECT_LE(j[loop]["p99_ns"].get<std::int64_t>(), j[loop]["p999_ns"].get<std::int64_t>());
+    EXPECT_LE(j[loop]["p999_ns"].get<std::int64_t>(), j[loop]["max_ns"].get<std::int64_t>());
+  }
+  EXPECT_NEAR(j["p99_ratio"].get<double>(),
+              j["osteon"]["p99_ns"].get<double>() / j["bare"]["p99_ns"].get<double>(), 1e-9);
+  EXPECT_EQ(j["handoff"]["samples"].get<int>(), 300);  // the mock sends every cycle
+  EXPECT_LE(j["handoff"]["median_ns"].get<std::int64_t>(), j["handoff"]["max_ns"].get<std::int64_t>());
+  // The histogram: every cycle of each loop in exactly one bar.
+  const std::string s = slurp(svg);
+  ASSERT_TRUE(s.starts_with("<svg") && s.ends_with("</svg>\n"));
+  for (const std::string cls : {"bar-bare", "bar-osteon"}) {
+    std::size_t sum = 0, bars = 0;
+    for (auto p = s.find("class=\"" + cls + "\""); p != std::string::npos; p = s.find("class=\"" + cls + "\"", p + 1)) {
+      const auto c = s.find("data-count=\"", p) + 12;
+      sum += std::stoul(s.substr(c, s.find('"', c) - c));
+      ++bars;
+    }
+    EXPECT_EQ(sum, 300u) << cls;
+    EXPECT_GE(bars, 1u);
+  }
+  EXPECT_EQ(std::count(s.begin(), s.end(), '<') , std::count(s.begin(), s.end(), '>'));
+}
+
+double knee_deg(const nlohmann::json& line) {
+  std::array<double, 4> thigh{}, shin{};
+  for (const auto& b : line["bones"]) {
+    if (b["name"] == "thigh_l") thigh = b["rotation"].get<std::array<double, 4>>();
+    if (b["name"] == "shin_l") shin = b["rotation"].get<std::array<double, 4>>();
+  }
+  const double w = thigh[0] * shin[0] + thigh[1] * shin[1] + thigh[2] * shin[2] + thigh[3] * shin[3];  // (conj(a) b).w
+  return 2.0 * std::acos(std::min(1.0, std::abs(w))) * 180.0 / 3.14159265358979323846;
+}
+
+nlohmann::json last_pose(const std::filesystem::path& p) {
+  const std::string s = slurp(p);
+  auto end = s.rfind('\n');
+  if (end == std::string::npos || end == 0) return {};
+  const auto start = s.rfind('\n', end - 1);
+  return nlohmann::json::parse(s.substr(start == std::string::npos ? 0 : start + 1, end - (start == std::string::npos ? 0 : start + 1)));
+}
+
+TEST(CliBridge, SighupReloadsTheCalibrationAndTheNewZeroIsApplied) {
+  osteon::test::TempDir dir;
+  // The mock holds the left knee at 30 degrees; everything else at 0.
+  dir.write("pose.csv", "t,knee_l\n0,30\n100000,30\n");
+  std::string text = slurp(demo_config());
+  text.replace(text.find("protocol = \"reference\""), 0, "keyframes = \"pose.csv\"\n");
+  text.replace(text.find("[[transports]]"), 0, "[calibration]\nfile = \"cal.toml\"\n\n");
+  const auto cfg = dir.write("mannequin.toml", text);
+  ASSERT_TRUE(osteon::save_calibration({{{"knee_l", 2048.0}}}, dir.path() / "cal.toml"));
+  const auto poses = dir.path() / "poses.jsonl";
+  const auto err = dir.path() / "run.err";
+  const std::string cmd = "exec " + osteon_command() + " run " + cfg.string() + " --seconds 120 --poses " + poses.string() + " 2>" + err.string();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  auto wait_lines = [&](std::size_t n) {
+    for (int i = 0; i < 1200 && count_lines(poses) < n; ++i) usleep(50'000);
+    return count_lines(poses) >= n;
+  };
+  ASSERT_TRUE(wait_lines(300)) << slurp(err);
+  EXPECT_NEAR(knee_deg(last_pose(poses)), 30.0, 0.1);  // 12-bit counts: 0.088 degree steps
+  // New zero: 10 degrees further on, so the same knee now reads 20 degrees.
+  ASSERT_TRUE(osteon::save_calibration({{{"knee_l", 2048.0 + 4096.0 * 10.0 / 360.0}}}, dir.path() / "cal.toml"));
+  ASSERT_EQ(kill(pid, SIGHUP), 0);
+  for (int i = 0; i < 600 && slurp(err).find("calibration reloaded") == std::string::npos; ++i) usleep(50'000);
+  ASSERT_NE(slurp(err).find("calibration reloaded"), std::string::npos) << slurp(err);
+  const std::size_t after = count_lines(poses);
+  ASSERT_TRUE(wait_lines(after + 300)) << slurp(err);
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << slurp(err);  // SIGTERM: a clean stop
+  EXPECT_NEAR(knee_deg(last_pose(poses)), 20.0, 0.1);
+  EXPECT_NE(slurp(err).find("cycles"), std::string::npos) << "no summary at exit: " << slurp(err);
+}
+
+}  // namespace
