@@ -98,4 +98,12 @@ if(OSTEON_BUILD_TESTS)
       LIBS osteon::outputs osteon::rt_core osteon::anatomy ${OSTEON_OPENIGTLINK_LIBRARY} LABELS host)
     target_include_directories(osteon_outputs_openigtlink_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
   endif()
+  if(OSTEON_WITH_OPENIGTLINK AND OSTEON_BUILD_APPS)
+    # mock mannequin -> `osteon run` -> UDP / OpenIGTLink / shared memory, independent clients.
+    osteon_add_test(osteon_e2e_tests SOURCES e2e/run_outputs_test.cpp
+      LIBS osteon_bridge osteon::hil_mocks osteon_test_shm_client_reader ${OSTEON_OPENIGTLINK_LIBRARY} LABELS host)
+    target_include_directories(osteon_e2e_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
+    target_compile_definitions(osteon_e2e_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:osteon>" OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(osteon_e2e_tests osteon)
+  endif()
 endif()

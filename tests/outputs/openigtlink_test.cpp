@@ -5,6 +5,7 @@
 
 #include "../rt_core/test_model.hpp"
 #include "test_frames.hpp"
+#include "igtl_reader.hpp"
 
 #include <gtest/gtest.h>
 
@@ -17,65 +18,7 @@
 #include <map>
 
 namespace {
-
-struct Element {
-  std::string name;
-  float m[4][4];
-};
-struct Tdata {
-  std::string device;
-  std::vector<Element> elements;
-};
-
-class IgtlReader {
- public:
-  explicit IgtlReader(std::uint16_t port) : socket_(igtl::ClientSocket::New()) {
-    connected_ = socket_->ConnectToServer("127.0.0.1", port) == 0;
-    socket_->SetReceiveTimeout(30'000);  // ms, generous: sanitizers, emulation
-  }
-  ~IgtlReader() { close(); }
-  bool connected() const { return connected_; }
-  void close() {
-    if (connected_) socket_->CloseSocket();
-    connected_ = false;
-  }
-  // The next TDATA message (other types are skipped); false on timeout or a broken stream.
-  bool next(Tdata& out) {
-    for (;;) {
-      igtl::MessageHeader::Pointer header = igtl::MessageHeader::New();
-      header->InitPack();
-      const int r = socket_->Receive(header->GetPackPointer(), header->GetPackSize());
-      if (r != header->GetPackSize()) return false;
-      header->Unpack();
-      if (std::strcmp(header->GetDeviceType(), "TDATA") != 0) {
-        socket_->Skip(header->GetBodySizeToRead(), 0);
-        continue;
-      }
-      igtl::TrackingDataMessage::Pointer msg = igtl::TrackingDataMessage::New();
-      msg->SetMessageHeader(header);
-      msg->AllocatePack();
-      if (socket_->Receive(msg->GetPackBodyPointer(), msg->GetPackBodySize()) != msg->GetPackBodySize()) return false;
-      if ((msg->Unpack(1) & igtl::MessageHeader::UNPACK_BODY) == 0) return false;  // CRC checked
-      out.device = msg->GetDeviceName();
-      out.elements.clear();
-      for (int i = 0; i < msg->GetNumberOfTrackingDataElements(); ++i) {
-        igtl::TrackingDataElement::Pointer e;
-        msg->GetTrackingDataElement(i, e);
-        Element el;
-        el.name = e->GetName();
-        igtl::Matrix4x4 m;
-        e->GetMatrix(m);
-        std::memcpy(el.m, m, sizeof m);
-        out.elements.push_back(el);
-      }
-      return true;
-    }
-  }
-
- private:
-  igtl::ClientSocket::Pointer socket_;
-  bool connected_ = false;
-};
+using namespace osteon::test::igtl_client;
 
 // The rotation matrix of a unit quaternion (w, x, y, z), row-major.
 std::array<std::array<double, 3>, 3> matrix(const std::array<double, 4>& q) {
