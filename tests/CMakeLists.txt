@@ -42,6 +42,9 @@ if(OSTEON_BUILD_TESTS)
   if(OSTEON_BUILD_APPS)
     osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp
       LIBS osteon_bridge osteon::hil_mocks LABELS unit)
+    osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
+      LIBS osteon_bridge osteon::hil_mocks LABELS unit)
+    target_compile_options(osteon_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
     add_subdirectory(cli)
   endif()
   add_subdirectory(consumer)
