@@ -1,12 +1,14 @@
 // osteon: the command line. Subcommands:
 //   osteon demo [--seconds N]                  the built-in mannequin, walking, in process
-//   osteon run CONFIG [--seconds N]            the loop on a mannequin config
+//   osteon run CONFIG [--seconds N] [--record DIR]  the loop on a mannequin config
 //   osteon check CONFIG                        validate a config without touching hardware
 //   osteon calibrate CONFIG --zero             capture the current pose as zero, write the file
 //   osteon frames ANATOMY.json [--recipe FILE] [--robust] [-o OUT.json]
 //   osteon frames --builtin [...]
 //   osteon generate -o DIR [--vertices N] [--format obj|ply|stl] [--jitter M] [--seed S]
-//   osteon export ANATOMY.json|--builtin [--recipe FILE] [--poses POSES.jsonl] -o OUT.glb
+//   osteon export ANATOMY.json|--builtin [--recipe FILE] [--poses POSES.jsonl | --recording DIR --config CONFIG] -o OUT.glb
+//   osteon replay DIR CONFIG [--poses FILE] [--speed X | --as-fast-as-possible]
+//   osteon bench [--seconds N] [--rate HZ] [--json] [--svg FILE]
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include "bridge.hpp"
@@ -107,7 +109,38 @@ int run_frames(const FramesArgs& a) {
   return 0;
 }
 
-int run_export(const FramesArgs& a, const std::string& poses_path) {
+// Keeps every replayed cycle's pose as a PoseRecord (for the glTF animation; not real-time).
+struct CollectPoses final : osteon::bridge::PoseSink {
+  std::vector<osteon::PoseRecord> records;
+  std::int64_t t0 = 0;
+  void publish(const osteon::SkeletonModel& model, const osteon::PoseState& st, std::int64_t t_ns) noexcept override {
+    if (records.empty()) t0 = t_ns;
+    osteon::PoseRecord r;
+    r.seq = static_cast<std::int64_t>(records.size());
+    r.t = static_cast<double>(t_ns - t0) * 1e-9;
+    for (std::size_t b = 0; b < model.bone_count; ++b)
+      r.bones.push_back({model.bone_names[b], st.bones[b].position, st.bones[b].orientation});
+    records.push_back(std::move(r));
+  }
+};
+
+// The poses of a recording replayed through a config, as fast as possible.
+osteon::Result<std::vector<osteon::PoseRecord>> replay_poses(const std::string& dir, const std::string& config) {
+  auto replay = osteon::bridge::Replay::open(dir);
+  if (!replay) return std::unexpected(replay.error());
+  auto factory = osteon::bridge::replay_transports(**replay);
+  auto m = osteon::bridge::load_mannequin(config, *factory);
+  if (!m) return std::unexpected(m.error());
+  auto state = std::make_unique<osteon::PoseState>(*m->model);
+  CollectPoses collect;
+  osteon::bridge::PoseSink* sinks[] = {&collect};
+  std::atomic<bool> never{false};
+  auto n = osteon::bridge::run_replay(*m, **replay, *state, sinks, {.speed = 0.0}, never);
+  if (!n) return std::unexpected(n.error());
+  return std::move(collect.records);
+}
+
+int run_export(const FramesArgs& a, const std::string& poses_path, const std::string& recording, const std::string& rec_config) {
   auto l = load(a);
   if (!l) return report(l.error());
   std::optional<osteon::SkinRanges> skin;
@@ -119,12 +152,18 @@ int run_export(const FramesArgs& a, const std::string& poses_path) {
   auto vertex_bone = osteon::assign_vertices(l->anatomy, l->recipe, l->frames, skin ? &*skin : nullptr);
   if (!vertex_bone) return report(vertex_bone.error());
   std::vector<osteon::PoseRecord> poses;
+  std::string poses_source = poses_path;
   if (!poses_path.empty()) {
     auto p = osteon::load_poses(poses_path);
     if (!p) return report(p.error());
     poses = std::move(*p);
+  } else if (!recording.empty()) {
+    auto p = replay_poses(recording, rec_config);
+    if (!p) return report(p.error());
+    poses = std::move(*p);
+    poses_source = fmt::format("the recording {} replayed through {}", recording, rec_config);
   }
-  auto written = osteon::write_glb(l->anatomy, l->frames, *vertex_bone, poses, a.out, poses_path);
+  auto written = osteon::write_glb(l->anatomy, l->frames, *vertex_bone, poses, a.out, poses_source);
   if (!written) return report(written.error());
   if (!a.quiet)
     fmt::print(stderr, "wrote {} ({} vertices, {} bones, {})\n", a.out, l->anatomy.mesh.vertices.size(), l->frames.size(),
@@ -327,7 +366,12 @@ int main(int argc, char** argv) {
   std::string poses;
   auto* exp = app.add_subcommand("export", "write the skinned skeleton as glTF 2.0 binary (.glb)");
   add_input_options(exp, ea);
-  exp->add_option("--poses", poses, "recorded poses (JSON lines) to add as an animation");
+  std::string exp_recording, exp_config;
+  auto* exp_poses = exp->add_option("--poses", poses, "recorded poses (JSON lines) to add as an animation");
+  auto* exp_rec = exp->add_option("--recording", exp_recording, "a recording (osteon run --record DIR), replayed through --config")
+                      ->excludes(exp_poses);
+  exp->add_option("--config", exp_config, "the mannequin config to replay --recording through")->needs(exp_rec);
+  exp_rec->needs("--config");
   exp->add_option("-o,--output", ea.out, "the .glb to write")->required();
 
   FramesArgs fg;
@@ -472,7 +516,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*frames) return run_frames(fa);
-    if (*exp) return run_export(ea, poses);
+    if (*exp) return run_export(ea, poses, exp_recording, exp_config);
     if (*fig) return run_figure(fg);
     if (*gen) {
       osteon::GeneratorOptions go;

@@ -11,6 +11,7 @@
 #include <ctime>
 #include <unistd.h>
 #include <algorithm>
+#include <cstring>
 
 namespace {
 using osteon::test::TempDir;
@@ -493,6 +494,46 @@ TEST(CliBridge, SighupReloadsTheCalibrationAndTheNewZeroIsApplied) {
   EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << slurp(err);  // SIGTERM: a clean stop
   EXPECT_NEAR(knee_deg(last_pose(poses)), 20.0, 0.1);
   EXPECT_NE(slurp(err).find("cycles"), std::string::npos) << "no summary at exit: " << slurp(err);
+}
+
+}  // namespace
+
+namespace {
+
+// The float payload (BIN chunk) of a .glb.
+std::vector<float> glb_floats(const std::filesystem::path& p, nlohmann::json& doc) {
+  const std::string s = slurp(p);
+  std::uint32_t json_len = 0, bin_len = 0;
+  std::memcpy(&json_len, s.data() + 12, 4);
+  doc = nlohmann::json::parse(s.substr(20, json_len));
+  std::memcpy(&bin_len, s.data() + 20 + json_len, 4);
+  std::vector<float> f(bin_len / 4);
+  std::memcpy(f.data(), s.data() + 28 + json_len, f.size() * 4);
+  return f;
+}
+
+TEST(CliRecord, ExportOfARecordingAnimatesTheReplayedPoses) {
+  osteon::test::TempDir dir;
+  const auto rec = dir.path() / "rec";
+  const auto live = dir.path() / "live.jsonl";
+  ASSERT_EQ(run("demo --seconds 0.3 -q --record " + rec.string() + " --poses " + live.string(), dir).status, 0);
+  const auto a = dir.path() / "from-recording.glb", b = dir.path() / "from-poses.glb";
+  const Outcome r = run("export --builtin --recording " + rec.string() + " --config " + demo_config() + " -o " + a.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("300 animation keyframes"), std::string::npos) << r.err;
+  ASSERT_EQ(run("export --builtin --poses " + live.string() + " -o " + b.string(), dir).status, 0);
+  // The same skeleton and the same motion, keyed at the same times: the poses the live run
+  // wrote (normalised when read back) and the ones the replay computed agree to float precision.
+  nlohmann::json ja, jb;
+  const auto fa = glb_floats(a, ja), fb = glb_floats(b, jb);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t i = 0; i < fa.size(); ++i) ASSERT_NEAR(fa[i], fb[i], 1e-6f) << "float " << i;
+  ASSERT_EQ(ja["animations"].size(), 1u);
+  EXPECT_EQ(ja["animations"][0]["channels"].size(), 26u);  // 13 bones x (rotation, translation)
+  EXPECT_EQ(ja["accessors"].size(), jb["accessors"].size());
+  // --recording needs --config; and excludes --poses.
+  EXPECT_EQ(run("export --builtin --recording " + rec.string() + " -o " + a.string(), dir).status, 2);
+  EXPECT_EQ(run("export --builtin --poses " + live.string() + " --recording " + rec.string() + " --config " + demo_config() + " -o " + a.string(), dir).status, 2);
 }
 
 }  // namespace
