@@ -111,6 +111,33 @@ std::string frames_svg(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
       s += fmt::format("M{:.1f} {:.1f}h0", p.x, p.y);
     }
     s += "\"/>\n";
+    // Names are placed where they overlap no name placed before (estimated 10 px text boxes):
+    // above right of the centre, else above left, below right, below left, higher up.
+    struct Box {
+      double x0, y0, x1, y1;
+    };
+    std::vector<Box> placed;
+    auto place = [&](glm::dvec2 c, std::size_t chars) {
+      const double w = 5.8 * static_cast<double>(chars), h = 10.0;
+      struct Cand {
+        double x, y;
+        bool end;
+      };
+      const Cand cands[] = {{c.x + 5, c.y - 5, false}, {c.x - 5, c.y - 5, true}, {c.x + 5, c.y + 13, false},
+                            {c.x - 5, c.y + 13, true}, {c.x + 5, c.y - 17, false}, {c.x - 5, c.y - 17, true}};
+      for (const Cand& k : cands) {
+        const Box bx{k.end ? k.x - w : k.x, k.y - h, k.end ? k.x : k.x + w, k.y + 2};
+        const bool clash = std::any_of(placed.begin(), placed.end(), [&](const Box& o) {
+          return bx.x0 < o.x1 && o.x0 < bx.x1 && bx.y0 < o.y1 && o.y0 < bx.y1;
+        });
+        if (!clash) {
+          placed.push_back(bx);
+          return k;
+        }
+      }
+      placed.push_back({c.x + 5, c.y - 15, c.x + 5 + w, c.y - 3});
+      return cands[0];
+    };
     for (std::size_t b = 0; b < frames.size(); ++b) {
       const BoneFrame& f = frames[b];
       const std::string name = xml_escape(f.name);
@@ -129,7 +156,11 @@ std::string frames_svg(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
       s += fmt::format("<circle class=\"centre\" data-bone=\"{}\" cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"2.5\"/>\n", name, c.x, c.y);
       // The side view is seen from +X: name only the near half's bones (the far ones overlap).
       if (v == &front || f.frame.centre.x >= mid_x - 1e-9 * height)
-        s += fmt::format("<text class=\"name\" x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n", c.x + 5, c.y - 5, name);
+      {
+        const auto at = place(c, f.name.size());
+        s += fmt::format("<text class=\"name\" x=\"{:.1f}\" y=\"{:.1f}\"{}>{}</text>\n", at.x, at.y,
+                         at.end ? " text-anchor=\"end\"" : "", name);
+      }
     }
     s += "</g>\n";
   }
