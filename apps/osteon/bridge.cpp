@@ -26,7 +26,28 @@ namespace osteon::bridge {
 std::string_view reference_dbc_text() noexcept;      // generated: firmware_bridge/data/*.dbc
 std::string_view reference_hid_map_text() noexcept;  // generated: firmware_bridge/data/*-hid.toml
 
+std::string_view link_state_name(LinkState s) noexcept {
+  switch (s) {
+    case LinkState::up: return "up";
+    case LinkState::error_warning: return "error_warning";
+    case LinkState::error_passive: return "error_passive";
+    case LinkState::bus_off: return "bus_off";
+    case LinkState::down: return "down";
+    case LinkState::closed: return "closed";
+  }
+  return "?";
+}
+
 namespace {
+
+std::string link_json(const LinkCounters& c) {
+  return fmt::format("\"received\": {}, \"dropped\": {}, \"errors\": {}, \"reconnects\": {}", c.received, c.dropped,
+                     c.errors, c.reconnects);
+}
+std::string integrity_json(const fw::IntegrityCounters& c) {
+  return fmt::format("\"accepted\": {}, \"repeated\": {}, \"skipped\": {}, \"corrupted\": {}", c.accepted, c.repeated,
+                     c.skipped, c.corrupted);
+}
 
 // ---- sources ----
 
@@ -42,6 +63,13 @@ class CanSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  std::string stats_json() const override {
+    const auto& c = d_.counters();
+    return fmt::format("{{\"kind\": \"can\", {}, \"frames\": {}, \"decoded\": {}, \"unknown_id\": {}, "
+                       "\"short_frames\": {}, \"not_data\": {}, \"out_of_range\": {}, {}}}",
+                       link_json(t_->counters()), c.frames, c.decoded, c.unknown_id, c.short_frames, c.not_data,
+                       c.out_of_range, integrity_json(c.integrity));
+  }
 
  private:
   std::string what_;
@@ -64,7 +92,8 @@ class HidSource final : public Source {
         n += got;
         continue;
       }
-      for (std::size_t j = n; j < n + got; ++j)  // keep the mapped joints, in place
+      const std::size_t end = n + got;  // n grows below: the bound must not
+      for (std::size_t j = n; j < end; ++j)  // keep the mapped joints, in place
         if (out[j].channel < remap_.size()) {
           out[n] = out[j];
           out[n].channel = remap_[out[j].channel];
@@ -75,6 +104,13 @@ class HidSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  std::string stats_json() const override {
+    const auto& c = d_.counters();
+    return fmt::format("{{\"kind\": \"hid\", {}, \"reports\": {}, \"decoded\": {}, \"unknown_report\": {}, "
+                       "\"short_reports\": {}, {}}}",
+                       link_json(t_->counters()), c.reports, c.decoded, c.unknown_report, c.short_reports,
+                       integrity_json(c.integrity));
+  }
 
  private:
   std::string what_;
@@ -99,6 +135,17 @@ class GpioSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  std::string stats_json() const override {
+    std::string enc;
+    for (const auto& d : q_) {
+      const auto& c = d.counters();
+      enc += fmt::format("{}{{\"count\": {}, \"position\": {}, \"homed\": {}, \"index_count\": {}, \"edges\": {}, "
+                         "\"counted\": {}, \"illegal\": {}, \"missed_edges\": {}, \"index_pulses\": {}}}",
+                         enc.empty() ? "" : ", ", d.count(), d.position(), d.homed(), d.index_count(), c.edges,
+                         c.counted, c.illegal, c.missed_edges, c.index_pulses);
+    }
+    return fmt::format("{{\"kind\": \"gpio\", {}, \"encoders\": [{}]}}", link_json(t_->counters()), enc);
+  }
 
  private:
   std::string what_;
