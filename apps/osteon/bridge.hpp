@@ -29,7 +29,12 @@ class Source {
   virtual std::size_t poll(std::span<Reading> out, std::int64_t now_ns) noexcept = 0;
   [[nodiscard]] virtual std::string describe() const = 0;
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
+  // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
+  // the real-time thread: read after the loop stopped.
+  [[nodiscard]] virtual std::string stats_json() const { return "{}"; }
 };
+
+[[nodiscard]] std::string_view link_state_name(LinkState s) noexcept;
 
 struct LoopOptions {
   double rate_hz = 1000.0;

@@ -18,7 +18,10 @@
 #include <osteon/viz/gltf_export.hpp>
 #include <osteon/outputs/build_info.hpp>
 
+#include <chrono>
 #include <csignal>
+#include <ctime>
+#include <vector>
 #include <thread>
 #include <unistd.h>
 
@@ -167,6 +170,7 @@ std::string fmt_ns(std::int64_t ns) {
 struct RunArgs {
   double seconds = 0.0;
   bool quiet = false;
+  std::string stats;  // --stats FILE: counters and link events as JSON at exit
   osteon::bridge::OutputFlags outputs;
 };
 
@@ -193,6 +197,30 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
     osteon::bridge::run_loop(m, *state, m.loop, sinks, stats, g_stop, max_cycles);
     done.store(true);
   });
+  // Link state changes, as they happen (polled every 2 ms off the real-time thread).
+  struct LinkEvent {
+    std::int64_t t_ns;
+    std::size_t source;
+    osteon::LinkState state;
+  };
+  std::vector<LinkEvent> link_events;
+  std::thread watcher([&] {
+    std::vector<osteon::LinkState> last;
+    for (const auto& s : m.sources) last.push_back(s->state());
+    while (!done.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      for (std::size_t i = 0; i < m.sources.size(); ++i) {
+        const osteon::LinkState now = m.sources[i]->state();
+        if (now == last[i]) continue;
+        timespec ts{};
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        link_events.push_back({ts.tv_sec * 1'000'000'000LL + ts.tv_nsec, i, now});
+        fmt::print(stderr, "\nosteon: link {}: {} -> {}\n", m.sources[i]->describe(),
+                   osteon::bridge::link_state_name(last[i]), osteon::bridge::link_state_name(now));
+        last[i] = now;
+      }
+    }
+  });
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::uint64_t last_cycles = 0;
   auto last = std::chrono::steady_clock::now();
@@ -214,7 +242,24 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
     last = now;
   }
   rt.join();
+  watcher.join();
   (*sink)->stop();  // the outputs send what is queued
+  if (!a.stats.empty()) {
+    std::string j = fmt::format("{{\"cycles\": {}, \"overruns\": {}, \"readings\": {}, \"stale_channels\": {}, "
+                                "\"faulted_channels\": {},\n \"sources\": [",
+                                stats.cycles.load(), stats.overruns.load(), stats.readings.load(),
+                                stats.stale_channels.load(), stats.faulted_channels.load());
+    for (std::size_t i = 0; i < m.sources.size(); ++i)
+      j += fmt::format("{}\n  {{\"describe\": \"{}\", \"state\": \"{}\", \"counters\": {}}}", i ? "," : "",
+                       m.sources[i]->describe(), osteon::bridge::link_state_name(m.sources[i]->state()),
+                       m.sources[i]->stats_json());
+    j += "],\n \"link_events\": [";
+    for (std::size_t i = 0; i < link_events.size(); ++i)
+      j += fmt::format("{}\n  {{\"t_ns\": {}, \"source\": {}, \"state\": \"{}\"}}", i ? "," : "", link_events[i].t_ns,
+                       link_events[i].source, osteon::bridge::link_state_name(link_events[i].state));
+    j += "]}\n";
+    if (const int rc = write_text(a.stats, j); rc != 0) return rc;
+  }
   if (!a.quiet && tty) fmt::print(stderr, "\n");
   for (const auto& o : (*sink)->outputs()) {
     const auto c = o->counters();
@@ -298,6 +343,7 @@ int main(int argc, char** argv) {
   run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
   run->add_flag("-q,--quiet", ra.quiet, "no live status");
+  run->add_option("--stats", ra.stats, "at exit, write the sources' counters and link state changes as JSON to FILE");
   add_output_flags(run);
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
