@@ -65,6 +65,10 @@ add_subdirectory(hil_mocks)
 add_subdirectory(outputs)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)
+  # The peer of the hardware-in-the-loop VM (tests/hil, x86-64 guest): native builds only.
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_subdirectory(apps/mock_mannequin)
+  endif()
 endif()
 
 if(OSTEON_BUILD_FUZZERS)
