@@ -15,7 +15,10 @@
 
 namespace osteon::test {
 
-enum class Transport { can, canfd, hid };
+// mixed: as the HIL's mixed scenario, CAN FD for the first kMixedCanChannels channels and HID for
+// the others, at once (with gpio: the elbow on GPIO too).
+enum class Transport { can, canfd, hid, mixed };
+inline constexpr std::size_t kMixedCanChannels = 16;
 
 struct MannequinBench {
   static constexpr double kZero = 2048.0;       // every absolute encoder's zero count
@@ -70,7 +73,7 @@ struct MannequinBench {
     const auto dir = std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data";
     auto dbc = fw::load_dbc(dir / "osteon-mannequin.dbc");
     if (!dbc) throw std::runtime_error(dbc.error().message);
-    auto dec = fw::CanDecoder::create(*dbc, fw::reference_can_config(can_joints, 0, t == Transport::canfd));
+    auto dec = fw::CanDecoder::create(*dbc, fw::reference_can_config(can_joints, 0, t == Transport::canfd || t == Transport::mixed));
     if (!dec) throw std::runtime_error(dec.error().message);
     can.emplace(std::move(*dec));
     auto map = fw::load_hid_map(dir / "osteon-mannequin-hid.toml");
@@ -105,16 +108,30 @@ struct MannequinBench {
       case Transport::can: mannequin->emit_can(t_ns, bus, false); break;
       case Transport::canfd: mannequin->emit_can(t_ns, bus, true); break;
       case Transport::hid: mannequin->emit_hid(t_ns, hid); break;
+      case Transport::mixed:
+        mannequin->emit_can(t_ns, bus, true);
+        mannequin->emit_hid(t_ns, hid);
+        break;
     }
     if (gpio_elbow) mannequin->emit_gpio(t_ns, lines);
     std::size_t n = 0;
     const std::span<Reading> out(readings);
-    if (transport == Transport::hid) {
+    if (transport == Transport::hid || transport == Transport::mixed) {
       const std::size_t k = hid.receive(reports);
       for (std::size_t i = 0; i < k; ++i) n += hid_decoder->decode(reports[i], out.subspan(n));
-    } else {
+    }
+    const std::size_t from_hid = n;
+    if (transport != Transport::hid) {
       const std::size_t k = bus.receive(frames);
       for (std::size_t i = 0; i < k; ++i) n += can->decode(frames[i], out.subspan(n));
+    }
+    if (transport == Transport::mixed) {  // each channel from its own transport only
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        if (i < from_hid ? readings[i].channel >= kMixedCanChannels && !(gpio_elbow && readings[i].channel == elbow)
+                         : readings[i].channel < kMixedCanChannels)
+          readings[kept++] = readings[i];
+      n = kept;
     }
     if (gpio_elbow) {
       const std::size_t e = lines.receive(edges);

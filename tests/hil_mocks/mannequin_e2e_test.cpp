@@ -207,6 +207,116 @@ TEST(MannequinFaultsGpio, QuadratureGlitchesAreCountedAsIllegalTransitions) {
 
 namespace {
 
+// ---- The HIL scenarios (tests/hil, in a QEMU VM against the real kernel), in process ----
+
+// CAN: unrelated traffic on the same bus (a classic id, an extended id whose low 11 bits are a
+// mannequin id, a CAN FD frame) in every cycle, as cangen makes in the VM.
+class HilScenarioCan : public ::testing::TestWithParam<Transport> {};
+TEST_P(HilScenarioCan, UnrelatedTrafficNeitherLosesNorMisdecodesTheMannequinsFrames) {
+  MannequinBench b(GetParam(), false);
+  double worst = 0.0;
+  std::uint64_t flood = 0;
+  for (int ms = 1; ms < 1001; ++ms) {
+    osteon::CanFrame f;
+    f.id = 0x321;
+    f.len = 8;
+    f.t_ns = ms * kMs;
+    flood += b.bus.push(f);
+    f.id = 0x10000100u | 0x80000000u;  // CAN_EFF_FLAG
+    flood += b.bus.push(f);
+    f.id = 0x555;
+    f.len = 64;
+    f.flags = osteon::kCanFd;
+    flood += b.bus.push(f);
+    worst = std::max(worst, run(b, ms, ms + 1));
+  }
+  EXPECT_EQ(flood, 3000u);
+  EXPECT_LE(worst, 0.5 + 1e-9) << "in encoder steps";
+  const auto& c = b.can->counters();
+  EXPECT_EQ(c.decoded, GetParam() == Transport::canfd ? 1000u : 8000u);
+  EXPECT_EQ(c.unknown_id + c.short_frames, flood);
+  EXPECT_EQ(c.integrity.corrupted + c.integrity.repeated + c.integrity.skipped, 0u);
+  EXPECT_EQ(b.last_status, osteon::StepStatus::ok);
+}
+INSTANTIATE_TEST_SUITE_P(ClassicAndFd, HilScenarioCan, ::testing::Values(Transport::can, Transport::canfd));
+
+// CAN: the interface goes down and up mid-run: reported, stale joints held (hold) or returned to
+// neutral (neutral) per policy, and back.
+TEST(HilScenarioCanLink, InterfaceDownHoldsTheStaleJointsPerPolicyAndRecovers) {
+  MannequinBench b(Transport::can, false);
+  run(b, 1, 300);
+  const auto before = b.state->dof;
+  b.bus.interface_down();
+  run(b, 300, 1000);  // longer than the neutral return time (500 ms)
+  EXPECT_EQ(b.bus.state(), osteon::LinkState::down);
+  EXPECT_EQ(b.state->counters.stale_channels, b.model->channel_count);
+  int held = 0, neutral = 0;
+  for (std::size_t j = 0; j < b.model->joint_count; ++j) {
+    const auto& jd = b.model->joints[j];
+    for (std::size_t d = 0; d < jd.dofs; ++d) {
+      const std::size_t k = jd.first_dof + d;
+      if (jd.stale == osteon::StalePolicy::hold) {
+        EXPECT_NEAR(b.state->dof[k], before[k], 1e-12) << "joint " << j;
+        ++held;
+      } else {
+        EXPECT_NEAR(b.state->dof[k], std::clamp(jd.neutral[d], jd.lower[d], jd.upper[d]), 1e-9) << "joint " << j;
+        ++neutral;
+      }
+    }
+  }
+  EXPECT_GT(held, 0);
+  EXPECT_GT(neutral, 0);
+  expect_pose_finite_and_rigid(b);
+  b.bus.interface_up();
+  EXPECT_LE(run(b, 1000, 1300), 0.5 + 1e-9);
+  EXPECT_EQ(b.state->counters.stale_channels, 0u);
+  EXPECT_EQ(b.last_status, osteon::StepStatus::ok);
+  EXPECT_GE(b.bus.counters().reconnects, 1u);
+}
+
+// Mixed: CAN FD, HID and a GPIO quadrature encoder at once, each with its own channels.
+TEST(HilScenarioMixed, CanFdHidAndGpioAtOnceComeBackWithinTheEncoderResolution) {
+  MannequinBench b(Transport::mixed, true);
+  EXPECT_LE(run(b, 1, 2001), 0.5 + 1e-9) << "in encoder steps";
+  EXPECT_EQ(b.last_status, osteon::StepStatus::ok);
+  EXPECT_EQ(b.can->counters().decoded, 2000u);
+  EXPECT_EQ(b.hid_decoder->counters().integrity.accepted, 2000u);
+  EXPECT_GT(b.quad->counters().counted, 0u);
+  EXPECT_EQ(b.quad->counters().illegal + b.quad->counters().missed_edges, 0u);
+  expect_pose_finite_and_rigid(b);
+}
+
+// GPIO: a motion that crosses the index several times (held poses, as in the VM): the x4 count
+// and every index pulse come back; a one-line spike is two legal edges that cancel.
+TEST(HilScenarioGpio, CountsIndexCaptureAndSpikesMatchTheMannequin) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  osteon::mocks::JointScript s;
+  s.keys = {{0.0, 0.0}, {0.1, 0.0}, {0.2, 3 * kDeg}, {0.4, 3 * kDeg}, {0.5, 0.0}, {0.7, 0.0}, {0.8, -2 * kDeg},
+            {1.0, -2 * kDeg}, {1.1, 1 * kDeg}, {1.3, 1 * kDeg}};
+  osteon::mocks::MockMannequin m(osteon::mocks::Motion({s}), {{2000.0, 0.0, 1.0}});
+  m.add_quadrature(0, 0, 2000.0);
+  osteon::MockGpioLines lines(3, 1 << 16);
+  m.emit_gpio(0, lines);
+  std::array<osteon::GpioEdge, 4096> edges{};
+  (void)lines.receive(edges);
+  osteon::fw::QuadratureDecoder q(osteon::fw::QuadratureConfig{}, lines.level(0), lines.level(1));
+  std::uint64_t pulses = 0;
+  for (int ms = 1; ms <= 1300; ++ms) {
+    m.emit_gpio(ms * kMs, lines);
+    if (ms == 350 || ms == 650) lines.glitch(0, ms * kMs + 10, 1000);
+    const std::size_t k = lines.receive(edges);
+    for (std::size_t i = 0; i < k; ++i) pulses += edges[i].line == 2 && edges[i].rising;
+    q.on_edges(std::span<const osteon::GpioEdge>(edges.data(), k));
+  }
+  EXPECT_EQ(q.count(), m.quadrature_count(0));
+  EXPECT_EQ(q.count(), std::llround(1 * kDeg / (2 * std::numbers::pi) * 2000.0));
+  EXPECT_EQ(pulses, 2u);  // 3 -> 0 and -2 -> 1 reach count 0 (0 -> -2 leaves it)
+  EXPECT_EQ(q.counters().index_pulses, pulses);
+  EXPECT_EQ(q.index_count() % 2000, 0);
+  EXPECT_TRUE(q.homed());
+  EXPECT_EQ(q.counters().illegal + q.counters().missed_edges, 0u);
+}
+
 TEST(MannequinKernelEndpoints, OpenFailsCleanlyWithoutUhidOrGpioSim) {
   // The build hosts have neither; the HIL VM has both and drives them for real.
   if (std::filesystem::exists("/dev/uhid") || std::filesystem::exists("/sys/kernel/config/gpio-sim"))
