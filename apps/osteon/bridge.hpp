@@ -37,6 +37,9 @@ class Source {
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
   // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
   [[nodiscard]] virtual RecordedTransport stream() const = 0;
+  // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
+  // the real-time thread: read after the loop stopped.
+  [[nodiscard]] virtual std::string stats_json() const { return "{}"; }
   // From now on every raw item it reads goes to `r` as transport `index` (nullptr: stop).
   void attach_recorder(Recorder* r, std::uint16_t index) noexcept {
     recorder_ = r;
@@ -47,6 +50,8 @@ class Source {
   Recorder* recorder_ = nullptr;
   std::uint16_t index_ = 0;
 };
+
+[[nodiscard]] std::string_view link_state_name(LinkState s) noexcept;
 
 // Where the sources get their transports: the real drivers (default), or a replay.
 class TransportFactory {
