@@ -98,3 +98,23 @@ if(OSTEON_BUILD_TESTS)
     target_include_directories(osteon_outputs_openigtlink_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
   endif()
 endif()
+
+if(OSTEON_BUILD_TESTS)
+  # The libFuzzer harnesses marked REPLAY (tests/fuzz/targets.cmake), built with the normal
+  # compiler and run on their seed corpus and recorded regressions: FuzzReplay.<input>.
+  function(osteon_fuzz_target name)
+    cmake_parse_arguments(F "REPLAY" "EXT" "SOURCES;LIBS" ${ARGN})
+    if(NOT F_REPLAY)
+      return()
+    endif()
+    list(TRANSFORM F_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/tests/fuzz/)
+    add_executable(osteon_fuzz_replay_${name} ${F_SOURCES} ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_replay_main.cpp)
+    target_link_libraries(osteon_fuzz_replay_${name} PRIVATE ${F_LIBS})
+    target_compile_definitions(osteon_fuzz_replay_${name} PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    osteon_target_warnings(osteon_fuzz_replay_${name})
+    add_test(NAME FuzzReplay.${name} COMMAND osteon_fuzz_replay_${name}
+      ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/${name} ${PROJECT_SOURCE_DIR}/tests/fuzz/regressions/${name})
+    set_tests_properties(FuzzReplay.${name} PROPERTIES LABELS unit TIMEOUT 120)
+  endfunction()
+  include(${PROJECT_SOURCE_DIR}/tests/fuzz/targets.cmake)
+endif()

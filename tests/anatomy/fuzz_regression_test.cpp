@@ -20,6 +20,7 @@ TEST(FuzzRegression, EveryRecordedInputIsAClearErrorNow) {
   const auto dir = std::filesystem::path(OSTEON_SOURCE_DIR) / "tests/fuzz/regressions";
   std::size_t n = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.is_directory()) continue;  // regressions/<target>/: replayed by FuzzReplay.<target>
     const auto p = e.path();
     const std::string name = p.filename().string();
     std::string message;

@@ -1,21 +1,17 @@
 # libFuzzer targets (clang: cmake --preset fuzz). Executables are named osteon_fuzz_<input>;
-# seed corpora live in tests/fuzz/corpus/<input>/. .ci/fuzz runs each for a fixed time.
-function(osteon_add_fuzzer name)
-  cmake_parse_arguments(F "" "EXT" "SOURCES;LIBS" ${ARGN})
+# the list is targets.cmake; seed corpora live in tests/fuzz/corpus/<input>/. .ci/fuzz builds
+# the target osteon_fuzzers (all of them) and runs each for a fixed time.
+add_custom_target(osteon_fuzzers)
+function(osteon_fuzz_target name)
+  cmake_parse_arguments(F "REPLAY" "EXT" "SOURCES;LIBS" ${ARGN})
   add_executable(osteon_fuzz_${name} ${F_SOURCES})
   target_link_libraries(osteon_fuzz_${name} PRIVATE ${F_LIBS})
   target_compile_options(osteon_fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(osteon_fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(osteon_fuzz_${name} PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(F_EXT)
     target_compile_definitions(osteon_fuzz_${name} PRIVATE OSTEON_FUZZ_EXT="${F_EXT}")
   endif()
+  add_dependencies(osteon_fuzzers osteon_fuzz_${name})
 endfunction()
-
-osteon_add_fuzzer(obj SOURCES fuzz_mesh.cpp LIBS osteon::anatomy EXT ".obj")
-osteon_add_fuzzer(ply SOURCES fuzz_mesh.cpp LIBS osteon::anatomy EXT ".ply")
-osteon_add_fuzzer(stl SOURCES fuzz_mesh.cpp LIBS osteon::anatomy EXT ".stl")
-osteon_add_fuzzer(manifest SOURCES fuzz_manifest.cpp LIBS osteon::anatomy)
-osteon_add_fuzzer(recipe SOURCES fuzz_recipe.cpp LIBS osteon::anatomy)
-osteon_add_fuzzer(rig SOURCES fuzz_rig.cpp LIBS osteon::anatomy osteon::rt_core)
-osteon_add_fuzzer(calibration SOURCES fuzz_calibration.cpp LIBS osteon::rt_core)
-osteon_add_fuzzer(step SOURCES fuzz_step.cpp LIBS osteon::anatomy osteon::rt_core)
+include(targets.cmake)
