@@ -118,3 +118,17 @@ if(OSTEON_BUILD_TESTS)
   endfunction()
   include(${PROJECT_SOURCE_DIR}/tests/fuzz/targets.cmake)
 endif()
+
+if(OSTEON_BUILD_TESTS)
+  # The fault campaign (tests/faults): a bounded run in the unit suite, the program for long ones
+  # (.ci/fault-campaign).
+  add_library(osteon_fault_campaign STATIC faults/fault_campaign.cpp)
+  target_link_libraries(osteon_fault_campaign PUBLIC osteon::hil_mocks osteon::firmware_bridge osteon::rt_core
+    osteon::anatomy GTest::gtest)
+  target_compile_definitions(osteon_fault_campaign PUBLIC OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  osteon_target_warnings(osteon_fault_campaign)
+  osteon_add_test(osteon_fault_campaign_tests SOURCES faults/fault_campaign_test.cpp LIBS osteon_fault_campaign LABELS unit)
+  add_executable(osteon_fault_campaign_run faults/fault_campaign_main.cpp)
+  target_link_libraries(osteon_fault_campaign_run PRIVATE osteon_fault_campaign)
+  osteon_target_warnings(osteon_fault_campaign_run)
+endif()
