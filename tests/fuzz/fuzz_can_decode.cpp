@@ -3,7 +3,8 @@
 // with counter and CRC checks) and a CiA 406 decoder. Records of the input choose between a raw
 // frame and a valid reference frame (encoded from the input) with one bit flipped or not, so the
 // fuzzer gets past the CRC. Checks: no crash or UB, readings finite, on bound channels, within
-// the output span, and every frame counted exactly once.
+// the output span, every frame counted exactly once, and nothing read past the frame's length
+// (twin decoders see the bytes past it inverted and must give the same readings).
 #include "fuzz_common.hpp"
 #include "fuzz_input.hpp"
 
@@ -49,8 +50,14 @@ void check_out(std::span<const osteon::Reading> r, std::size_t n, std::size_t ca
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace osteon::fw;
-  auto classic = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, false));
-  auto fd = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, true));
+  // Built once, copied fresh for every input (a decoder has state: the rolling counters).
+  static const CanDecoder classic0 = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, false));
+  static const CanDecoder fd0 = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, true));
+  CanDecoder classic = classic0, fd = fd0;
+  // Twins fed the same frames with every byte past the frame's length inverted: "never reads
+  // past the frame's length" means they give the same readings and counters.
+  CanDecoder classic_twin = classic0, fd_twin = fd0;
+  std::array<osteon::Reading, 40> twin_out{};
   Cia406Config cc;
   cc.node_id = 5;
   cc.channel = 3;
@@ -91,10 +98,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     f.t_ns = t;
     ++frames;
+    osteon::CanFrame poisoned = f;
+    for (std::size_t k = f.len; k < sizeof f.data; ++k) poisoned.data[k] = static_cast<std::uint8_t>(~f.data[k]);
+    auto same = [&](std::size_t n, std::size_t m) {
+      OSTEON_FUZZ_CHECK(n == m);
+      for (std::size_t k = 0; k < n; ++k)
+        OSTEON_FUZZ_CHECK(out[k].channel == twin_out[k].channel && out[k].flags == twin_out[k].flags &&
+                          out[k].value == twin_out[k].value);
+    };
     std::size_t n = classic.decode(f, out);
     check_out(out, n, out.size(), 32, t);
+    same(n, classic_twin.decode(poisoned, twin_out));
     n = fd.decode(f, std::span(out).first(kind % 41));  // also a too-small output span
     check_out(out, n, kind % 41, 32, t);
+    same(n, fd_twin.decode(poisoned, std::span(twin_out).first(kind % 41)));
     n = cia.decode(f, out);
     OSTEON_FUZZ_CHECK(n <= 1);
     if (n == 1) {

@@ -24,7 +24,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     OSTEON_FUZZ_CHECK(m.dlc <= 64);
     for (const auto& s : m.signals) {
       OSTEON_FUZZ_CHECK(s.field.length >= 1 && s.field.length <= 64);
-      OSTEON_FUZZ_CHECK(s.field.end_byte <= 64 && s.field.start < 512);
+      OSTEON_FUZZ_CHECK(s.field.end_byte <= m.dlc && s.field.start < 512);  // within the message
       OSTEON_FUZZ_CHECK(std::isfinite(s.factor) && std::isfinite(s.offset));
       if (cfg.bindings.size() < 256) {
         cfg.bindings.push_back({m.name + "." + s.name, ch, (ch & 1) != 0, {}});

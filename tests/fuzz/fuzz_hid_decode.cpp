@@ -2,7 +2,8 @@
 // through the reference report map (data/osteon-mannequin-hid.toml: counter and CRC checked).
 // Records choose a raw report or a valid reference report (encoded from the input) with one bit
 // flipped or not, so the fuzzer gets past the CRC. Checks: no crash or UB, readings finite, on
-// the map's channels, 12-bit, and every report counted exactly once.
+// the map's channels, 12-bit, every report counted exactly once, and nothing read past the
+// report's length (a twin decoder sees the bytes past it inverted and must agree).
 #include "fuzz_common.hpp"
 #include "fuzz_input.hpp"
 
@@ -21,6 +22,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const HidReportMap map =
       *load_hid_map(std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data/osteon-mannequin-hid.toml");
   HidDecoder dec(map);
+  HidDecoder twin(map);  // sees every byte past the report's length inverted: must agree
+  std::array<osteon::Reading, 40> twin_out{};
   osteon::fuzz::Input in(data, size);
   std::array<osteon::Reading, 40> out{};
   std::uint64_t reports = 0;
@@ -50,6 +53,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::size_t cap = (kind >> 3) % 41;
     const std::size_t n = dec.decode(r, std::span(out).first(cap));
     OSTEON_FUZZ_CHECK(n <= cap);
+    osteon::HidReport poisoned = r;
+    for (std::size_t k = r.len; k < sizeof r.data; ++k) poisoned.data[k] = static_cast<std::uint8_t>(~r.data[k]);
+    OSTEON_FUZZ_CHECK(twin.decode(poisoned, std::span(twin_out).first(cap)) == n);
+    for (std::size_t k = 0; k < n; ++k)
+      OSTEON_FUZZ_CHECK(out[k].channel == twin_out[k].channel && out[k].flags == twin_out[k].flags &&
+                        out[k].value == twin_out[k].value);
     for (std::size_t k = 0; k < n; ++k) {
       OSTEON_FUZZ_CHECK(std::isfinite(out[k].value) && out[k].value >= 0.0 && out[k].value <= 4095.0);
       OSTEON_FUZZ_CHECK(out[k].channel < 32 && out[k].t_ns == t);
