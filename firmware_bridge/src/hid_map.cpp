@@ -60,6 +60,9 @@ Result<std::string> string(const toml::table& t, std::string_view key, std::stri
   return *v;
 }
 
+// Fields per report after `count` expansion (a 64-byte report has 512 bits): bounds the load
+// time (names are checked for duplicates pairwise) and decode()'s per-report work.
+constexpr std::size_t kMaxFieldsPerReport = 1024;
 constexpr std::string_view kReportKeys[] = {"id", "length", "fields", "counter_field", "crc_field", "crc_from_byte"};
 constexpr std::string_view kFieldKeys[] = {"name", "bit_offset", "bit_size", "signed", "byte_order", "scale", "offset",
                                            "channel", "raw", "fault_field", "count", "stride"};
@@ -125,6 +128,9 @@ Result<HidReportDef> parse_report(const toml::table& t, std::size_t index, const
     const bool big = *order == "big";
     if (big && (*offset_bits % 8 != 0 || *size % 8 != 0))
       return fw.err(ft->get("bit_offset"), "bit_offset", "a big-endian field must start on a byte and be whole bytes");
+    if (r.fields.size() + static_cast<std::size_t>(*count) > kMaxFieldsPerReport)
+      return fw.err(ft->get("count") != nullptr ? ft->get("count") : ft, "count",
+                    fmt::format("more than {} fields in one report", kMaxFieldsPerReport));
     for (std::int64_t k = 0; k < *count; ++k) {
       const std::int64_t at = *offset_bits + k * *stride;
       HidField f;
