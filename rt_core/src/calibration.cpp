@@ -36,6 +36,7 @@ void calibrate_reading(const ChannelCalibration& cal, ChannelState& s, double ra
     s.faulted = true;
     return;
   }
+  const ChannelState before = s;  // restored when this reading's results are not finite
   const bool first = !s.seen;
   switch (cal.kind) {
     case ChannelKind::absolute: {
@@ -86,6 +87,14 @@ void calibrate_reading(const ChannelCalibration& cal, ChannelState& s, double ra
     s.speed += lowpass_alpha(cal.filter.d_cutoff_hz, dt) * (dx - s.speed);
     const double cutoff = cal.filter.min_cutoff_hz + cal.filter.beta * std::abs(s.speed);
     s.filtered += lowpass_alpha(cutoff, dt) * (s.angle - s.filtered);
+  }
+  // A finite but absurd value (e.g. 1e192 counts) can overflow the unwrapping or the filter's
+  // speed to inf and then NaN, which would poison the channel for good: such a reading is a
+  // fault, and the channel keeps its previous state.
+  if (!std::isfinite(s.unwrapped) || !std::isfinite(s.angle) || !std::isfinite(s.filtered) || !std::isfinite(s.speed)) {
+    s = before;
+    s.faulted = true;
+    return;
   }
   s.last_raw = raw;
   s.last_ns = t_ns;

@@ -178,6 +178,7 @@ StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Readi
       continue;
     }
     calibrate_reading(model.channels[r.channel], cs, r.value, r.t_ns);
+    if (cs.faulted) ++cnt.rejected_readings;  // its calibration overflowed (not finite)
   }
 
   // 2. Channel health: 1 stale, 2 faulted.

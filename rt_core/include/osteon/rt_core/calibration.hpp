@@ -45,7 +45,8 @@ struct ChannelCalibration {
 // Cycle-time state of one channel (part of PoseState).
 struct ChannelState {
   bool seen = false;       // at least one reading since start
-  bool faulted = false;    // the last reading carried a fault flag, or a non-finite value
+  bool faulted = false;    // the last reading carried a fault flag, or a value that is not
+                           // finite or whose calibration is not (then the state is unchanged)
   double last_raw = 0.0;
   double unwrapped = 0.0;  // continuous counts
   double angle = 0.0;      // calibrated, unfiltered (radians)

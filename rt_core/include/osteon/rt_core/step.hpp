@@ -47,7 +47,7 @@ struct StepCounters {
   std::uint64_t cycles = 0;
   std::uint64_t readings = 0;
   std::uint64_t unknown_channel_readings = 0;  // channel index beyond the model: ignored
-  std::uint64_t rejected_readings = 0;         // non-finite values: treated as a fault
+  std::uint64_t rejected_readings = 0;         // non-finite values, or values whose calibration overflows: a fault
   std::uint32_t stale_channels = 0;            // this cycle
   std::uint32_t faulted_channels = 0;          // this cycle
   std::uint32_t clamped_dofs = 0;              // this cycle
