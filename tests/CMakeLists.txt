@@ -123,3 +123,37 @@ if(OSTEON_BUILD_TESTS)
     set_tests_properties(osteon_soak PROPERTIES LABELS "soak" TIMEOUT 1500)
   endif()
 endif()
+
+if(OSTEON_BUILD_TESTS)
+  # The libFuzzer harnesses marked REPLAY (tests/fuzz/targets.cmake), built with the normal
+  # compiler and run on their seed corpus and recorded regressions: FuzzReplay.<input>.
+  function(osteon_fuzz_target name)
+    cmake_parse_arguments(F "REPLAY" "EXT" "SOURCES;LIBS" ${ARGN})
+    if(NOT F_REPLAY)
+      return()
+    endif()
+    list(TRANSFORM F_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/tests/fuzz/)
+    add_executable(osteon_fuzz_replay_${name} ${F_SOURCES} ${PROJECT_SOURCE_DIR}/tests/fuzz/fuzz_replay_main.cpp)
+    target_link_libraries(osteon_fuzz_replay_${name} PRIVATE ${F_LIBS})
+    target_compile_definitions(osteon_fuzz_replay_${name} PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    osteon_target_warnings(osteon_fuzz_replay_${name})
+    add_test(NAME FuzzReplay.${name} COMMAND osteon_fuzz_replay_${name}
+      ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/${name} ${PROJECT_SOURCE_DIR}/tests/fuzz/regressions/${name})
+    set_tests_properties(FuzzReplay.${name} PROPERTIES LABELS unit TIMEOUT 120)
+  endfunction()
+  include(${PROJECT_SOURCE_DIR}/tests/fuzz/targets.cmake)
+endif()
+
+if(OSTEON_BUILD_TESTS)
+  # The fault campaign (tests/faults): a bounded run in the unit suite, the program for long ones
+  # (.ci/fault-campaign).
+  add_library(osteon_fault_campaign STATIC faults/fault_campaign.cpp)
+  target_link_libraries(osteon_fault_campaign PUBLIC osteon::hil_mocks osteon::firmware_bridge osteon::rt_core
+    osteon::anatomy GTest::gtest)
+  target_compile_definitions(osteon_fault_campaign PUBLIC OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  osteon_target_warnings(osteon_fault_campaign)
+  osteon_add_test(osteon_fault_campaign_tests SOURCES faults/fault_campaign_test.cpp LIBS osteon_fault_campaign LABELS unit)
+  add_executable(osteon_fault_campaign_run faults/fault_campaign_main.cpp)
+  target_link_libraries(osteon_fault_campaign_run PRIVATE osteon_fault_campaign)
+  osteon_target_warnings(osteon_fault_campaign_run)
+endif()
