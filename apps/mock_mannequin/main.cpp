@@ -261,6 +261,7 @@ int drive(const Args& a) {
     const std::int64_t now = mono_ns();
     const double t = static_cast<double>(now - t0) * 1e-9;
     if (t > total_s) break;
+    // Each fault's time is taken as it starts: osteon may see it before the action returns.
     if (a.can_down >= 0 && !can_down && t >= a.can_down) {
       can_down = true;
       event("can down");
@@ -268,8 +269,8 @@ int drive(const Args& a) {
     }
     if (a.can_up >= 0 && can_down && !can_up && t >= a.can_up) {
       can_up = true;
-      if (std::system("ip link set vcan0 up") != 0) event("ip link set vcan0 up failed");
       event("can up");
+      if (std::system("ip link set vcan0 up") != 0) event("ip link set vcan0 up failed");
     }
     for (auto& l : live) {
       const std::int64_t tm = now - t0;  // the motion's time
@@ -281,13 +282,13 @@ int drive(const Args& a) {
       } else if (l.uhid) {
         if (a.hid_unplug >= 0 && !hid_unplugged && t >= a.hid_unplug) {
           hid_unplugged = true;
-          (void)l.uhid->destroy();
           event("hid unplug");
+          (void)l.uhid->destroy();
         }
         if (a.hid_replug >= 0 && hid_unplugged && !hid_replugged && t >= a.hid_replug) {
           hid_replugged = true;
-          if (auto ok = l.uhid->create(); !ok) event("hid replug failed: " + ok.error().message);
           event("hid replug");
+          if (auto ok = l.uhid->create(); !ok) event("hid replug failed: " + ok.error().message);
         }
         const HidReport r = l.m->hid_report(tm);
         if (l.uhid->created()) {

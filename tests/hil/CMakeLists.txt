@@ -5,7 +5,7 @@
 set(_hil ${CMAKE_CURRENT_SOURCE_DIR}/run-hil)
 add_test(NAME hil.image COMMAND ${_hil} image ${PROJECT_BINARY_DIR})
 set_tests_properties(hil.image PROPERTIES LABELS hil FIXTURES_SETUP hil_image TIMEOUT 1800)
-foreach(scenario can can-fd can-link hid hid-replug gpio mixed)
+foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
   add_test(NAME hil.${scenario} COMMAND ${_hil} boot ${PROJECT_BINARY_DIR} ${scenario})
   set_tests_properties(hil.${scenario} PROPERTIES LABELS hil FIXTURES_REQUIRED hil_image TIMEOUT 150
     RESOURCE_LOCK hil_vm)
