@@ -174,7 +174,7 @@ struct Args {
   int gpio_glitches = 0;
   // gpio-sim merges two edges of one line closer than its IRQ thread's latency (milliseconds
   // under emulation): pace the edges.
-  int gpio_gap_us = 3000;
+  int gpio_gap_us = 1000;
   bool expect_fault = false;
 };
 
