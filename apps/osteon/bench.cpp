@@ -96,8 +96,8 @@ BenchResult run_bench(Mannequin& m, std::span<PoseSink* const> sinks, const Benc
   t.join();
   r.osteon_overruns = stats.overruns.load();
   bare.resize(done_bare);
-  loop.resize(std::min<std::size_t>(total, stats.cycles.load()));
-  handoff.resize(std::min<std::size_t>(total, stats.handoff.total()));
+  loop.resize(static_cast<std::size_t>(std::min<std::uint64_t>(total, stats.cycles.load())));
+  handoff.resize(static_cast<std::size_t>(std::min<std::uint64_t>(total, stats.handoff.total())));
   r.bare = std::move(bare);
   r.osteon = std::move(loop);
   r.handoff = std::move(handoff);

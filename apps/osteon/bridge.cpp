@@ -752,7 +752,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
     const std::uint64_t cycle = stats.cycles.load(std::memory_order_relaxed);
     stats.latency.add(latency);
     store_max(stats.worst_latency_ns, latency);
-    if (cycle < x.latency_samples.size()) x.latency_samples[cycle] = latency;
+    if (cycle < x.latency_samples.size()) x.latency_samples[static_cast<std::size_t>(cycle)] = latency;
     if (latency > period) {  // overrun: count it and re-anchor, never a burst of catch-up cycles
       const std::uint64_t k = stats.overruns.fetch_add(1, std::memory_order_relaxed);
       if (x.log != nullptr && (k < 10 || k % 1000 == 0))
@@ -768,7 +768,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
       const std::int64_t h = handed - earliest;
       if (!x.handoff_samples.empty()) {
         const std::uint64_t k = stats.handoff.total();
-        if (k < x.handoff_samples.size()) x.handoff_samples[k] = h;
+        if (k < x.handoff_samples.size()) x.handoff_samples[static_cast<std::size_t>(k)] = h;
       }
       stats.handoff.add(h);
       store_max(stats.worst_handoff_ns, h);
