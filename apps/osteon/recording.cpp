@@ -301,33 +301,21 @@ bool Recorder::push(const Item& item) noexcept {
   return false;
 }
 
-void Recorder::can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept {
+// One ring item per frame / report / edge, its bytes copied into the payload.
+template <class T>
+void Recorder::push_all(std::uint8_t kind, std::uint16_t transport, std::span<const T> items) noexcept {
+  static_assert(sizeof(T) <= sizeof(Item::payload));
   Item it;
-  it.kind = Item::can;
+  it.kind = static_cast<Item::Kind>(kind);
   it.transport = transport;
-  for (const auto& f : frames) {
-    std::memcpy(it.payload, &f, sizeof(f));
+  for (const T& x : items) {
+    std::memcpy(it.payload, &x, sizeof(x));
     push(it);
   }
 }
-void Recorder::hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept {
-  Item it;
-  it.kind = Item::hid;
-  it.transport = transport;
-  for (const auto& r : reports) {
-    std::memcpy(it.payload, &r, sizeof(r));
-    push(it);
-  }
-}
-void Recorder::gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept {
-  Item it;
-  it.kind = Item::gpio;
-  it.transport = transport;
-  for (const auto& e : edges) {
-    std::memcpy(it.payload, &e, sizeof(e));
-    push(it);
-  }
-}
+void Recorder::can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept { push_all(Item::can, transport, frames); }
+void Recorder::hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept { push_all(Item::hid, transport, reports); }
+void Recorder::gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept { push_all(Item::gpio, transport, edges); }
 void Recorder::end_cycle(std::int64_t wake_ns) noexcept {
   Item it;
   it.kind = Item::cycle;

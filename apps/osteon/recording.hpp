@@ -119,6 +119,8 @@ class Recorder {
   Recorder(RecorderOptions o, std::vector<RecordedTransport> t);
   void writer_loop();
   bool push(const Item& item) noexcept;
+  template <class T>
+  void push_all(std::uint8_t kind, std::uint16_t transport, std::span<const T> items) noexcept;
   RecorderOptions options_;
   std::vector<RecordedTransport> transports_;
   std::unique_ptr<SpscRing<Item>> ring_;
