@@ -39,9 +39,8 @@ target_include_directories(osteon_outputs
     $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE
-    # header-only pieces: osteon_client.h (the segment layout) and hil_mocks' SpscRing
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/client/include>
-    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/hil_mocks/include>)
+    # header-only: osteon_client.h (the segment layout)
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/client/include>)
 target_link_libraries(osteon_outputs PUBLIC osteon::rt_core PRIVATE fmt::fmt)
 if(OSTEON_WITH_OPENIGTLINK)
   # Debian's OpenIGTLinkConfig.cmake defines no target: include dirs and the library by path

@@ -40,10 +40,10 @@ if(OSTEON_BUILD_TESTS)
   target_compile_options(osteon_drivers_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   add_subdirectory(viz)
   if(OSTEON_BUILD_APPS)
-    osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp
-      LIBS osteon_bridge osteon::hil_mocks LABELS unit)
+    osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp bridge/pipeline_test.cpp
+      LIBS osteon::bridge osteon::hil_mocks LABELS unit)
     osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
-      LIBS osteon_bridge osteon::hil_mocks LABELS unit)
+      LIBS osteon::bridge osteon::hil_mocks LABELS unit)
     target_compile_options(osteon_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
     add_subdirectory(cli)
     if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
@@ -51,6 +51,7 @@ if(OSTEON_BUILD_TESTS)
     endif()
   endif()
   add_subdirectory(consumer)
+  add_subdirectory(embed)
   add_subdirectory(package)
 endif()
 
@@ -107,7 +108,7 @@ if(OSTEON_BUILD_TESTS)
   if(OSTEON_WITH_OPENIGTLINK AND OSTEON_BUILD_APPS)
     # mock mannequin -> `osteon run` -> UDP / OpenIGTLink / shared memory, independent clients.
     osteon_add_test(osteon_e2e_tests SOURCES e2e/run_outputs_test.cpp
-      LIBS osteon_bridge osteon::hil_mocks osteon_test_shm_client_reader ${OSTEON_OPENIGTLINK_LIBRARY} LABELS host)
+      LIBS osteon::bridge osteon::hil_mocks osteon_test_shm_client_reader ${OSTEON_OPENIGTLINK_LIBRARY} LABELS host)
     target_include_directories(osteon_e2e_tests SYSTEM PRIVATE ${OpenIGTLink_INCLUDE_DIRS})
     target_compile_definitions(osteon_e2e_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:osteon>" OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(osteon_e2e_tests osteon)
@@ -116,7 +117,7 @@ if(OSTEON_BUILD_TESTS)
     # The soak run: label soak, excluded from the default test command (README: "Soak").
     # OSTEON_SOAK_SECONDS overrides its 600 s.
     add_executable(osteon_soak_tests soak/soak_test.cpp support/alloc_guard.cpp)
-    target_link_libraries(osteon_soak_tests PRIVATE osteon_bridge osteon::hil_mocks GTest::gtest_main)
+    target_link_libraries(osteon_soak_tests PRIVATE osteon::bridge osteon::hil_mocks GTest::gtest_main)
     target_compile_options(osteon_soak_tests PRIVATE -Wno-mismatched-new-delete)
     osteon_target_warnings(osteon_soak_tests)
     add_test(NAME osteon_soak COMMAND osteon_soak_tests)

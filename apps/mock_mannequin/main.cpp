@@ -13,7 +13,7 @@
 //       Prints one "HIL-CHECK <name> PASS|FAIL <detail>" line per assertion and the measured
 //       times; exit status 0 when all pass.
 //   osteon-mock-mannequin exit CODE   QEMU isa-debug-exit (port 0xf4): QEMU exits (CODE << 1) | 1.
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 
 #include <osteon/drivers/socketcan.hpp>
 #include <osteon/firmware_bridge/reference_protocol.hpp>

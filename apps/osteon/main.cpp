@@ -11,9 +11,11 @@
 //   osteon bench [--seconds N] [--rate HZ] [--json] [--svg FILE]
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
-#include "bridge.hpp"
-#include "bench.hpp"
-#include "outputs_sink.hpp"
+#include <osteon/bridge/bridge.hpp>
+#include <osteon/bridge/bench.hpp>
+#include <osteon/bridge/outputs_sink.hpp>
+#include <osteon/bridge/pipeline.hpp>
+#include <osteon/hil_mocks/mock_mannequin_transports.hpp>
 
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
@@ -223,11 +225,10 @@ void print_rt_log(osteon::bridge::RtLog& log, bool tty) {
   });
 }
 
-// Runs the loop on its own thread; this thread shows the status, handles signals, and prints
-// the summary with the wake-up latency histogram at the end.
-int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
-  auto state = std::make_unique<osteon::PoseState>(*m.model);
-  osteon::bridge::LoopStats stats;
+// The pipeline runs the loop on its own thread; this thread shows the status (from the cycle's
+// snapshot), handles signals, and prints the summary with the wake-up latency histogram.
+int run_mannequin(std::unique_ptr<osteon::bridge::Pipeline> p, const RunArgs& a) {
+  osteon::bridge::Mannequin& m = p->mannequin();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGHUP, on_signal);
@@ -236,113 +237,60 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
              m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
   for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
-  auto sink = osteon::bridge::OutputsSink::create(a.outputs, *m.model);
-  if (!sink) return report(sink.error());
-  for (const auto& o : (*sink)->outputs())
+  if (auto ok = p->add_outputs(a.outputs); !ok) return report(ok.error());
+  for (const auto& o : p->outputs()->outputs())
     fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
-  osteon::bridge::PoseSink* sinks[] = {sink->get()};
-  std::unique_ptr<osteon::bridge::Recorder> recorder;
   if (!a.record.empty()) {
     osteon::bridge::RecorderOptions ro;
     ro.dir = a.record;
     ro.max_bytes = static_cast<std::uint64_t>(a.record_max_mb * 1024 * 1024);
     ro.config = a.config_path;
     ro.rate_hz = m.loop.rate_hz;
-    std::vector<osteon::bridge::RecordedTransport> streams;
-    for (const auto& s : m.sources) streams.push_back(s->stream());
-    auto r = osteon::bridge::Recorder::start(ro, std::move(streams));
-    if (!r) return report(r.error());
-    recorder = std::move(*r);
-    for (std::size_t i = 0; i < m.sources.size(); ++i) m.sources[i]->attach_recorder(recorder.get(), static_cast<std::uint16_t>(i));
+    if (auto ok = p->record(ro); !ok) return report(ok.error());
     fmt::print(stderr, "osteon: recording the raw input to {} (at most {:.0f} MB)\n", a.record, a.record_max_mb);
   }
-  osteon::bridge::RtLog rtlog;
-  osteon::bridge::LoopExtras extras;
-  extras.recorder = recorder.get();
-  extras.log = &rtlog;
-  std::atomic<bool> done{false};
-  std::thread rt([&] {
-    osteon::bridge::run_loop(m, *state, m.loop, sinks, stats, g_stop, max_cycles, extras);
-    done.store(true);
-  });
-  // Link state changes, as they happen (polled every 2 ms off the real-time thread).
-  struct LinkEvent {
-    std::int64_t t_ns;
-    std::size_t source;
-    osteon::LinkState state;
-  };
-  std::vector<LinkEvent> link_events;
-  std::thread watcher([&] {
-    std::vector<osteon::LinkState> last;
-    for (const auto& s : m.sources) last.push_back(s->state());
-    while (!done.load()) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      for (std::size_t i = 0; i < m.sources.size(); ++i) {
-        const osteon::LinkState now = m.sources[i]->state();
-        if (now == last[i]) continue;
-        timespec ts{};
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        link_events.push_back({ts.tv_sec * 1'000'000'000LL + ts.tv_nsec, i, now});
-        // (printed by the loop's real-time log as "transports[i]: link A -> B")
-        last[i] = now;
-      }
-    }
-  });
+  if (auto ok = p->start(max_cycles); !ok) return report(ok.error());
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::uint64_t last_cycles = 0;
   auto last = std::chrono::steady_clock::now();
-  while (!done.load()) {
+  auto snap = std::make_unique<osteon::bridge::CycleSnapshot>();
+  while (p->running()) {
+    if (g_stop.load()) p->stop();
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    print_rt_log(rtlog, tty);
+    print_rt_log(p->log(), tty);
     if (g_reload.exchange(false)) {
-      auto ok = osteon::bridge::reload_calibration(m);
+      auto ok = p->reload_calibration();
       fmt::print(stderr, "{}osteon: SIGHUP: {}\n", tty ? "\n" : "", ok ? "calibration reloaded" : ok.error().message);
     }
     const auto now = std::chrono::steady_clock::now();
-    if (a.quiet || now - last < std::chrono::seconds(1)) continue;
+    if (a.quiet || now - last < std::chrono::seconds(1) || !p->latest(*snap)) continue;
     const double dt = std::chrono::duration<double>(now - last).count();
-    const std::uint64_t c = stats.cycles.load();
     std::uint64_t clients = 0;
-    for (const auto& o : (*sink)->outputs()) clients += o->counters().clients;
+    for (const auto& o : p->outputs()->outputs()) clients += o->counters().clients;
     fmt::print(stderr, "{}rate {:7.1f} Hz | wake-up p99 {:>9} max {:>9} | worst cycle {:>9} | overruns {} | stale {} | faulted {} | clients {}{}",
-               tty ? "\r" : "", static_cast<double>(c - last_cycles) / dt, fmt_ns(stats.latency.percentile(0.99)),
-               fmt_ns(stats.worst_latency_ns.load()), fmt_ns(stats.worst_cycle_ns.load()), stats.overruns.load(),
-               stats.stale_channels.load(), stats.faulted_channels.load(), clients, tty ? "   " : "\n");
-    last_cycles = c;
+               tty ? "\r" : "", static_cast<double>(snap->loop.cycles - last_cycles) / dt,
+               fmt_ns(p->stats().latency.percentile(0.99)), fmt_ns(snap->loop.worst_latency_ns),
+               fmt_ns(snap->loop.worst_cycle_ns), snap->loop.overruns, snap->stale_channels, snap->faulted_channels,
+               clients, tty ? "   " : "\n");
+    last_cycles = snap->loop.cycles;
     last = now;
   }
-  rt.join();
-  watcher.join();
-  print_rt_log(rtlog, tty);
-  if (recorder) {
-    recorder->stop();
-    const auto rc = recorder->counters();
+  p->stop();  // joins the loop, stops the recorder, the outputs send what is queued
+  print_rt_log(p->log(), tty);
+  if (auto* rec = p->recorder()) {
+    const auto rc = rec->counters();
     fmt::print(stderr, "osteon: recording {}: {} cycles, {} items, {} lost, {:.1f} MB{}\n", a.record, rc.cycles, rc.items, rc.lost,
                static_cast<double>(rc.bytes) / 1048576.0, rc.truncated ? " (stopped at the size limit)" : "");
   }
-  (*sink)->stop();  // the outputs send what is queued
-  if (!a.stats.empty()) {
-    std::string j = fmt::format("{{\"cycles\": {}, \"overruns\": {}, \"readings\": {}, \"stale_channels\": {}, "
-                                "\"faulted_channels\": {},\n \"sources\": [",
-                                stats.cycles.load(), stats.overruns.load(), stats.readings.load(),
-                                stats.stale_channels.load(), stats.faulted_channels.load());
-    for (std::size_t i = 0; i < m.sources.size(); ++i)
-      j += fmt::format("{}\n  {{\"describe\": \"{}\", \"state\": \"{}\", \"counters\": {}}}", i ? "," : "",
-                       m.sources[i]->describe(), osteon::bridge::link_state_name(m.sources[i]->state()),
-                       m.sources[i]->stats_json());
-    j += "],\n \"link_events\": [";
-    for (std::size_t i = 0; i < link_events.size(); ++i)
-      j += fmt::format("{}\n  {{\"t_ns\": {}, \"source\": {}, \"state\": \"{}\"}}", i ? "," : "", link_events[i].t_ns,
-                       link_events[i].source, osteon::bridge::link_state_name(link_events[i].state));
-    j += "]}\n";
-    if (const int rc = write_text(a.stats, j); rc != 0) return rc;
-  }
+  if (!a.stats.empty())
+    if (const int rc = write_text(a.stats, p->stats_json()); rc != 0) return rc;
   if (!a.quiet && tty) fmt::print(stderr, "\n");
-  for (const auto& o : (*sink)->outputs()) {
+  for (const auto& o : p->outputs()->outputs()) {
     const auto c = o->counters();
     fmt::print(stderr, "osteon: output {}: {} published, {} sent, {} dropped, {} send errors\n", o->kind(), c.published,
                c.sent, c.dropped, c.send_errors);
   }
+  const auto& stats = p->stats();
   const std::uint64_t total = stats.latency.total();
   fmt::print(stderr, "osteon: {} cycles, {} overruns, {} readings; wake-up latency p50 {} p99 {} p99.9 {} max {}; worst cycle {}\n",
              stats.cycles.load(), stats.overruns.load(), stats.readings.load(), fmt_ns(stats.latency.percentile(0.5)),
@@ -358,13 +306,13 @@ int run_mannequin(osteon::bridge::Mannequin& m, const RunArgs& a) {
     fmt::print(stderr, "  {:>9} .. {:>9}  {:>9}  {}\n", fmt_ns(std::int64_t{1} << k), fmt_ns(std::int64_t{2} << k), n,
                std::string(static_cast<std::size_t>(bar), '#'));
   }
-  const osteon::SkeletonModel& model = *m.active.load();
+  const osteon::SkeletonModel& model = p->model();
   for (std::size_t b = 0; b < model.bone_count; ++b) {
-    const auto& p = state->bones[b];
+    const auto& bp = p->state().bones[b];
     if (b < 3 || !a.quiet)
       fmt::print(stderr, "  {:<12} position [{:8.4f} {:8.4f} {:8.4f}]  rotation [{:7.4f} {:7.4f} {:7.4f} {:7.4f}]{}\n",
-                 model.bone_names[b], p.position.x, p.position.y, p.position.z, p.orientation.w, p.orientation.x,
-                 p.orientation.y, p.orientation.z, p.flags ? " (flags)" : "");
+                 model.bone_names[b], bp.position.x, bp.position.y, bp.position.z, bp.orientation.w, bp.orientation.x,
+                 bp.orientation.y, bp.orientation.z, bp.flags ? " (flags)" : "");
   }
   return 0;
 }
@@ -499,20 +447,22 @@ int main(int argc, char** argv) {
         return kBadInput;
       }
     }
+    // kind = "mock" transports (the demo's) are the mock mannequin; the others the real drivers.
+    osteon::mocks::MockMannequinTransports transports;
     if (*demo) {
-      auto m = osteon::bridge::parse_mannequin(osteon::bridge::demo_config_text(), "<built-in demo>", ".");
-      if (!m) return report(m.error());
+      auto p = osteon::bridge::Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &transports);
+      if (!p) return report(p.error());
       ra.config_path = "<built-in demo> (examples/demo-mannequin.toml)";
-      return run_mannequin(*m, ra);
+      return run_mannequin(std::move(*p), ra);
     }
     if (*run) {
-      auto m = osteon::bridge::load_mannequin(config);
-      if (!m) return report(m.error());
+      auto p = osteon::bridge::Pipeline::load(config, &transports);
+      if (!p) return report(p.error());
       ra.config_path = std::filesystem::absolute(config).string();
-      return run_mannequin(*m, ra);
+      return run_mannequin(std::move(*p), ra);
     }
     if (*bench) {
-      auto m = osteon::bridge::parse_mannequin(osteon::bridge::demo_config_text(), "<built-in demo>", ".");
+      auto m = osteon::bridge::parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &transports);
       if (!m) return report(m.error());
       std::signal(SIGINT, on_signal);
       std::signal(SIGTERM, on_signal);
@@ -542,7 +492,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*calibrate) {
-      auto m = osteon::bridge::load_mannequin(config);
+      auto m = osteon::bridge::load_mannequin(config, transports);
       if (!m) return report(m.error());
       if (m->calibration_file.empty()) {
         fmt::print(stderr, "osteon: {}: no [calibration] file to write\n", config);

@@ -4,7 +4,7 @@
 // only); a worker std::thread drains it and calls handle(), polls for housekeeping (accepting
 // clients) and sleeps 1 ms when the ring is empty. The real-time side touches only the ring,
 // the decimator and relaxed atomic counters: no lock, no allocation, no system call.
-#include <osteon/hil_mocks/spsc_ring.hpp>
+#include <osteon/rt_core/spsc_ring.hpp>
 #include <osteon/outputs/output.hpp>
 
 #include <atomic>

@@ -1,8 +1,9 @@
 // The bridge's real-time entry points under the allocation guard: one cycle (poll every
 // source, step, publish to every output) with the recorder on, the recorder's calls for each
 // stream kind, and the real-time log.
-#include "bridge.hpp"
-#include "outputs_sink.hpp"
+#include <osteon/bridge/bridge.hpp>
+#include <osteon/hil_mocks/mock_mannequin_transports.hpp>
+#include <osteon/bridge/outputs_sink.hpp>
 #include "../anatomy/test_util.hpp"
 #include "../support/alloc_guard.hpp"
 
@@ -14,7 +15,8 @@ using osteon::test::AllocGuard;
 
 TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
   osteon::test::TempDir dir;
-  auto m = parse_mannequin(demo_config_text(), "<built-in demo>", ".");
+  osteon::mocks::MockMannequinTransports demo_transports;
+  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
   ASSERT_TRUE(m) << m.error().message;
   OutputFlags flags;
   flags.udp = "127.0.0.1:9";  // discard port: sends succeed or fail, counted either way

@@ -1,6 +1,6 @@
 // The bridge's CiA 406 source against the mock CiA 406 node, in process: NMT start when the bus
 // comes up, heartbeats as freshness, positions from TPDO1, a node reboot answered with a new start.
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 
 #include <osteon/hil_mocks/cia406_node.hpp>
 #include <osteon/hil_mocks/mock_transports.hpp>

@@ -1,7 +1,8 @@
 // Record and replay: the log line formats (candump -L, HID, GPIO, cycles), the recorder's
 // files, a replay through the same config giving bit-identical poses, and bad recordings.
-#include "bridge.hpp"
-#include "recording.hpp"
+#include <osteon/bridge/bridge.hpp>
+#include <osteon/hil_mocks/mock_mannequin_transports.hpp>
+#include <osteon/bridge/recording.hpp>
 #include "../anatomy/test_util.hpp"
 
 #include <osteon/outputs/pose_frame.hpp>
@@ -201,7 +202,7 @@ struct KeepPoses final : PoseSink {
 };
 
 std::string demo_config_with(std::string_view extra) {
-  std::string text(demo_config_text());
+  std::string text(osteon::mocks::demo_config_text());
   text.replace(text.find("protocol = \"reference\""), 0, std::string(extra));
   return text;
 }
@@ -210,7 +211,8 @@ std::string demo_config_with(std::string_view extra) {
 void live_then_replay(std::string_view transport_extra) {
   TempDir dir;
   const std::string text = demo_config_with(transport_extra);
-  auto live = parse_mannequin(text, "demo.toml", dir.path());
+  osteon::mocks::MockMannequinTransports demo_transports;
+  auto live = parse_mannequin(text, "demo.toml", dir.path(), true, &demo_transports);
   ASSERT_TRUE(live) << live.error().message;
   RecorderOptions ro;
   ro.dir = dir.path() / "rec";
@@ -271,7 +273,7 @@ TEST(Recording, ReplayRefusesAConfigWhoseTransportsDiffer) {
   auto rp = Replay::open(dir.path());
   ASSERT_TRUE(rp);
   auto factory = replay_transports(**rp);
-  auto m = parse_mannequin(demo_config_text(), "demo.toml", dir.path(), true, factory.get());
+  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "demo.toml", dir.path(), true, factory.get());
   ASSERT_FALSE(m);
   EXPECT_NE(m.error().message.find("transports[0]"), std::string::npos) << m.error().message;
 }

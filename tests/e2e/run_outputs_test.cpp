@@ -4,7 +4,7 @@
 // the C client library (osteon_client.h, the test's reader compiled as C). Every pose is checked
 // against the scripted motion: the knees (hinges) must bend by the script's angle at the pose's
 // own timestamp, within half an encoder count.
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 #include "../anatomy/test_util.hpp"
 #include "../outputs/igtl_reader.hpp"
 #include "../outputs/shm_client_reader.h"

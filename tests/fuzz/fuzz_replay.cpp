@@ -6,7 +6,7 @@
 // inconsistent cycles are findings).
 #include "fuzz_common.hpp"
 
-#include "recording.hpp"
+#include <osteon/bridge/recording.hpp>
 
 #include <array>
 #include <cstring>

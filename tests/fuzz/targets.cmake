@@ -16,7 +16,7 @@ osteon_fuzz_target(hid_map SOURCES fuzz_hid_map.cpp LIBS osteon::firmware_bridge
 osteon_fuzz_target(can_decode SOURCES fuzz_can_decode.cpp LIBS osteon::firmware_bridge REPLAY)
 osteon_fuzz_target(hid_decode SOURCES fuzz_hid_decode.cpp LIBS osteon::firmware_bridge REPLAY)
 osteon_fuzz_target(quadrature SOURCES fuzz_quadrature.cpp LIBS osteon::firmware_bridge REPLAY)
-if(TARGET osteon_bridge)  # apps/osteon (OSTEON_BUILD_APPS)
+if(TARGET osteon_bridge)  # bridge/
   osteon_fuzz_target(mannequin_config SOURCES fuzz_mannequin_config.cpp LIBS osteon_bridge REPLAY)
 endif()
 if(TARGET osteon_bridge)  # the replay log readers (osteon run --record / osteon replay)

@@ -2,8 +2,9 @@
 // built-in demo mannequin at 1 kHz for OSTEON_SOAK_SECONDS (default 600) with every output and
 // the recorder on. Shows: no allocation on the real-time thread after start-up, no growth in
 // memory, and no output frame missed without being counted.
-#include "bridge.hpp"
-#include "outputs_sink.hpp"
+#include <osteon/bridge/bridge.hpp>
+#include <osteon/hil_mocks/mock_mannequin_transports.hpp>
+#include <osteon/bridge/outputs_sink.hpp>
 #include "../outputs/udp_reader.hpp"
 #include "../anatomy/test_util.hpp"
 #include "../support/alloc_guard.hpp"
@@ -50,7 +51,8 @@ TEST(Soak, DemoAtOneKilohertzWithEveryOutput) {
   const double seconds = env ? std::atof(env) : 600.0;
   ASSERT_GT(seconds, 2.0);
   osteon::test::TempDir dir;
-  auto m = parse_mannequin(demo_config_text(), "<built-in demo>", ".");
+  osteon::mocks::MockMannequinTransports demo_transports;
+  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
   ASSERT_TRUE(m) << m.error().message;
   osteon::test::udp::Receiver udp;
   OutputFlags flags;

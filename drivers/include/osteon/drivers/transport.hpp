@@ -6,6 +6,11 @@
 // Contract of every receive(): noexcept, never blocks, no allocation, no exceptions; it fills
 // the caller-owned span from the front and returns how many entries it wrote (0 when nothing
 // is pending or the link is down). Link problems are reported through state(), never thrown.
+//
+// advance(now) is called by the cycle once per cycle, before receive(), with the cycle's wake
+// time. Real drivers ignore it; a simulated device (osteon::hil_mocks: the mock mannequin
+// behind a mock bus) produces there the traffic that is due by `now`, in the cycle's own time
+// (simulated time in unit tests, the loop's clock in `osteon demo`). Same contract as receive().
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -58,6 +63,7 @@ struct LinkCounters {
 class CanTransport {
  public:
   virtual ~CanTransport() = default;
+  virtual void advance(std::int64_t /*now_ns*/) noexcept {}
   virtual std::size_t receive(std::span<CanFrame> out) noexcept = 0;
   // Queues one frame for sending; false if it could not be queued (never blocks).
   virtual bool send(const CanFrame& frame) noexcept = 0;
@@ -68,6 +74,7 @@ class CanTransport {
 class HidTransport {
  public:
   virtual ~HidTransport() = default;
+  virtual void advance(std::int64_t /*now_ns*/) noexcept {}
   virtual std::size_t receive(std::span<HidReport> out) noexcept = 0;
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
   [[nodiscard]] virtual LinkCounters counters() const noexcept = 0;
@@ -76,6 +83,7 @@ class HidTransport {
 class GpioTransport {
  public:
   virtual ~GpioTransport() = default;
+  virtual void advance(std::int64_t /*now_ns*/) noexcept {}
   virtual std::size_t receive(std::span<GpioEdge> out) noexcept = 0;
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
   [[nodiscard]] virtual LinkCounters counters() const noexcept = 0;

@@ -21,7 +21,7 @@
 // Overflow of the ring (push on a full ring) is counted as dropped (faults.overflowed).
 #include "osteon/drivers/atomic_counters.hpp"
 #include "osteon/drivers/transport.hpp"
-#include "osteon/hil_mocks/spsc_ring.hpp"
+#include "osteon/rt_core/spsc_ring.hpp"
 
 #include <atomic>
 #include <cstdint>

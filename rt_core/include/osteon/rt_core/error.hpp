@@ -13,6 +13,7 @@ enum class ErrorKind {
   parse,       // malformed file (syntax)
   invalid,     // well-formed but semantically wrong (unknown parent, bad index, ...)
   geometry,    // degenerate geometry (parallel axes, coplanar sphere points, small cap)
+  internal,    // an internal failure (an exception caught at an API boundary: allocation, ...)
 };
 
 struct Error {

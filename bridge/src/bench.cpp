@@ -1,4 +1,4 @@
-#include "bench.hpp"
+#include <osteon/bridge/bench.hpp>
 
 #include <fmt/format.h>
 #include <pthread.h>

@@ -15,7 +15,7 @@
 // cycle exactly the items it read live, and runs the same cycle (same wake times): the poses
 // are bit-identical to the live run's.
 #include <osteon/drivers/transport.hpp>
-#include <osteon/hil_mocks/spsc_ring.hpp>
+#include <osteon/rt_core/spsc_ring.hpp>
 #include <osteon/rt_core/error.hpp>
 
 #include <atomic>

@@ -3,7 +3,7 @@
 // cyclictest method: each wakes at absolute times one period apart and measures how late it
 // woke), measured in the same run, alternating one-second chunks so both see the same machine;
 // and the time from a reading's arrival to its pose being handed to the outputs.
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 
 #include <cstdint>
 #include <string>

@@ -1,4 +1,4 @@
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/generator.hpp>
@@ -6,6 +6,7 @@
 #include <osteon/drivers/hid.hpp>
 #include <osteon/drivers/socketcan.hpp>
 #include <osteon/firmware_bridge/reference_protocol.hpp>
+#include <osteon/rt_core/clock.hpp>
 
 #include <fmt/format.h>
 #include <pthread.h>
@@ -22,9 +23,6 @@
 #include <toml++/toml.h>
 
 namespace osteon::bridge {
-
-std::string_view reference_dbc_text() noexcept;      // generated: firmware_bridge/data/*.dbc
-std::string_view reference_hid_map_text() noexcept;  // generated: firmware_bridge/data/*-hid.toml
 
 std::string_view link_state_name(LinkState s) noexcept {
   switch (s) {
@@ -52,7 +50,9 @@ std::string integrity_json(const fw::IntegrityCounters& c) {
 // ---- sources ----
 
 // Receives CAN frames at the recordings' (candump's) microsecond resolution, and records them.
-std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* rec, std::uint16_t index) noexcept {
+std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* rec, std::uint16_t index,
+                        std::int64_t now) noexcept {
+  t.advance(now);
   const std::size_t k = t.receive(frames);
   for (std::size_t i = 0; i < k; ++i) frames[i].t_ns = to_can_resolution(frames[i].t_ns);
   if (rec != nullptr) rec->can(index, frames.first(k));
@@ -63,14 +63,15 @@ class CanSource final : public Source {
  public:
   CanSource(std::string what, std::unique_ptr<CanTransport> t, fw::CanDecoder d, std::string interface)
       : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), interface_(std::move(interface)) {}
-  std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
+  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
-    const std::size_t k = receive_can(*t_, frames_, recorder_, index_);
+    const std::size_t k = receive_can(*t_, frames_, recorder_, index_, now);
     for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
     return n;
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
@@ -93,8 +94,9 @@ class HidSource final : public Source {
   // remap: the reference map's joint k -> remap[k] (empty: the map's channels as they are).
   HidSource(std::string what, std::unique_ptr<HidTransport> t, fw::HidDecoder d, std::vector<std::uint16_t> remap)
       : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), remap_(std::move(remap)) {}
-  std::size_t poll(std::span<Reading> out, std::int64_t) noexcept override {
+  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
+    t_->advance(now);
     const std::size_t k = t_->receive(reports_);
     if (recorder_ != nullptr) recorder_->hid(index_, std::span<const HidReport>(reports_.data(), k));
     for (std::size_t i = 0; i < k; ++i) {
@@ -115,6 +117,7 @@ class HidSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::hid, what_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
@@ -137,6 +140,7 @@ class GpioSource final : public Source {
   GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<fw::QuadratureDecoder> q)
       : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
+    t_->advance(now);
     const std::size_t k = t_->receive(edges_);
     if (recorder_ != nullptr) recorder_->gpio(index_, std::span<const GpioEdge>(edges_.data(), k));
     std::size_t n = 0;
@@ -148,6 +152,7 @@ class GpioSource final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::gpio, what_}; }
   std::string stats_json() const override {
     std::string enc;
@@ -179,7 +184,7 @@ class Cia406Source final : public Source {
     if (s == LinkState::up && was_ != LinkState::up) start_all(now);  // the bus came up
     was_ = s;
     std::size_t n = 0;
-    const std::size_t k = receive_can(*t_, frames_, recorder_, index_);
+    const std::size_t k = receive_can(*t_, frames_, recorder_, index_, now);
     for (std::size_t i = 0; i < k; ++i) {
       for (auto& d : d_) {
         const fw::NmtState before = d.nmt_state();
@@ -193,6 +198,7 @@ class Cia406Source final : public Source {
   }
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
+  LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
 
  private:
@@ -207,36 +213,10 @@ class Cia406Source final : public Source {
   std::array<CanFrame, 64> frames_{};
 };
 
-// The built-in demo's mannequin: in process, sending the reference protocol into a mock bus
-// just before the loop reads it.
-class MockSource final : public Source {
- public:
-  MockSource(std::unique_ptr<mocks::MockMannequin> m, fw::CanDecoder d, bool fd)
-      : m_(std::move(m)), d_(std::move(d)), fd_(fd) {}
-  std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
-    m_->emit_can(now, bus_, fd_);
-    std::size_t n = 0;
-    const std::size_t k = receive_can(bus_, frames_, recorder_, index_);
-    for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
-    return n;
-  }
-  std::string describe() const override { return fmt::format("mock mannequin ({} joints, reference protocol over an in-process {} bus)", m_->joints(), fd_ ? "CAN FD" : "CAN"); }
-  LinkState state() const noexcept override { return bus_.state(); }
-  RecordedTransport stream() const override { return {StreamKind::can, "mock0"}; }
-
- private:
-  std::unique_ptr<mocks::MockMannequin> m_;
-  fw::CanDecoder d_;
-  bool fd_;
-  MockCanBus bus_{256};
-  std::array<CanFrame, 64> frames_{};
-};
-
 // The real drivers.
 class DeviceTransports final : public TransportFactory {
  public:
-  Result<std::unique_ptr<CanTransport>> can(std::size_t, const SocketCanOptions& o, bool mock) override {
-    if (mock) return std::unique_ptr<CanTransport>();  // the mock mannequin brings its own bus
+  Result<std::unique_ptr<CanTransport>> can(std::size_t, const SocketCanOptions& o) override {
     auto t = open_socketcan(o);
     if (!t) return std::unexpected(t.error());
     return std::unique_ptr<CanTransport>(std::move(*t));
@@ -256,8 +236,13 @@ class DeviceTransports final : public TransportFactory {
 class ReplayTransports final : public TransportFactory {
  public:
   explicit ReplayTransports(Replay& r) : r_(r) {}
-  Result<std::unique_ptr<CanTransport>> can(std::size_t i, const SocketCanOptions& o, bool) override {
+  Result<std::unique_ptr<CanTransport>> can(std::size_t i, const SocketCanOptions& o) override {
     if (auto ok = check(i, StreamKind::can, o.interface); !ok) return std::unexpected(ok.error());
+    return r_.can_transport(i);
+  }
+  // The recorded frames of the mock mannequin's bus instead of the mannequin.
+  Result<std::unique_ptr<CanTransport>> mock(std::size_t i, const MockMannequinSpec&) override {
+    if (auto ok = check(i, StreamKind::can, "mock0"); !ok) return std::unexpected(ok.error());
     return r_.can_transport(i);
   }
   Result<std::unique_ptr<HidTransport>> hid(std::size_t i, const HidOptions&) override {
@@ -377,32 +362,25 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!dec) return std::unexpected(dec.error());
     if (*kind == "mock") {
       if (protocol != "reference") return c.err(&t, key + ".protocol", "the mock mannequin speaks the reference protocol");
-      std::vector<std::string> names;
-      for (auto ch : channels) names.push_back(m.channel_names[ch]);
-      mocks::Motion motion = mocks::Motion::walking(names);
-      if (auto kf = t["keyframes"].value<std::string>()) {
-        auto k = mocks::Motion::load_keyframes(c.path(*kf), names);
-        if (!k) return std::unexpected(k.error());
-        motion = std::move(*k);
-      }
-      std::vector<mocks::EncoderModel> enc;
+      MockMannequinSpec spec;
+      spec.fd = fd;
       for (auto ch : channels) {
         const auto& cal = m.channels[ch];
         if (cal.kind != ChannelKind::absolute || cal.counts_per_rev != 4096.0)
           return c.err(&t, key, fmt::format("channel '{}': the reference protocol carries 12-bit absolute counts "
                                             "(kind = \"absolute\", counts_per_rev = 4096)", m.channel_names[ch]));
-        enc.push_back({4096.0, cal.zero_offset, cal.direction});
+        spec.joints.push_back(m.channel_names[ch]);
+        spec.zero_counts.push_back(cal.zero_offset);
+        spec.directions.push_back(cal.direction);
       }
+      if (auto kf = t["keyframes"].value<std::string>()) spec.keyframes = c.path(*kf);
       if (!open) return std::unique_ptr<Source>();
-      auto mm = std::make_unique<mocks::MockMannequin>(std::move(motion), std::move(enc));
-      SocketCanOptions so;
-      so.interface = "mock0";
-      so.fd = fd;
-      auto tr = tf.can(index, so, true);
+      auto tr = tf.mock(index, spec);
       if (!tr) return std::unexpected(tr.error());
-      if (*tr)  // a replay: the recorded frames instead of the mock mannequin
-        return std::unique_ptr<Source>(std::make_unique<CanSource>("replay of the mock mannequin", std::move(*tr), std::move(*dec), "mock0"));
-      return std::unique_ptr<Source>(std::make_unique<MockSource>(std::move(mm), std::move(*dec), fd));
+      return std::unique_ptr<Source>(std::make_unique<CanSource>(
+          fmt::format("mock mannequin ({} joints, reference protocol over an in-process {} bus)", spec.joints.size(),
+                      fd ? "CAN FD" : "CAN"),
+          std::move(*tr), std::move(*dec), "mock0"));
     }
     const auto iface = t["interface"].value<std::string>();
     if (!iface) return c.err(&t, key + ".interface", "missing (e.g. \"can0\", \"vcan0\")");
@@ -410,7 +388,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     SocketCanOptions so;
     so.interface = *iface;
     so.fd = fd;
-    auto tr = tf.can(index, so, false);
+    auto tr = tf.can(index, so);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<CanSource>(fmt::format("SocketCAN {}{}", *iface, fd ? " (FD)" : ""),
                                                                 std::move(*tr), std::move(*dec), *iface));
@@ -481,7 +459,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!open) return std::unique_ptr<Source>();
     SocketCanOptions so;
     so.interface = *iface;
-    auto tr = tf.can(index, so, false);
+    auto tr = tf.can(index, so);
     if (!tr) return std::unexpected(tr.error());
     return make_cia406_source(fmt::format("CiA 406 encoders on {} ({} nodes)", *iface, cfgs.size()), std::move(*tr),
                               std::move(cfgs), *iface);
@@ -523,6 +501,15 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
 }
 
 }  // namespace
+
+Result<std::unique_ptr<CanTransport>> TransportFactory::mock(std::size_t index, const MockMannequinSpec&) {
+  return fail(ErrorKind::invalid,
+              fmt::format("transports[{}]: kind = \"mock\" is the in-process mock mannequin: only `osteon demo`, `osteon run` "
+                          "and the tests (osteon::hil_mocks' MockMannequinTransports) can simulate it",
+                          index));
+}
+
+std::unique_ptr<TransportFactory> device_transports() { return std::make_unique<DeviceTransports>(); }
 
 Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source, const std::filesystem::path& base,
                                   bool open, TransportFactory* factory) {
@@ -682,14 +669,8 @@ std::int64_t LatencyHistogram::percentile(double p) const noexcept {
 }
 
 namespace {
-std::int64_t now_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-timespec to_ts(std::int64_t ns) noexcept {
-  return {static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-}
+std::int64_t now_ns() noexcept { return monotonic_ns(); }
+timespec to_ts(std::int64_t ns) noexcept { return ns_timespec(ns); }
 void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
   std::int64_t cur = a.load(std::memory_order_relaxed);
   while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
@@ -697,21 +678,100 @@ void store_max(std::atomic<std::int64_t>& a, std::int64_t v) noexcept {
 }
 }  // namespace
 
+void fill_snapshot(const SkeletonModel& model, const PoseState& st, std::int64_t t_ns, CycleSnapshot& out) noexcept {
+  out.t_ns = t_ns;
+  out.wall_ns = realtime_ns();
+  out.bone_count = static_cast<std::uint32_t>(model.bone_count);
+  out.dof_count = static_cast<std::uint32_t>(model.dof_count);
+  out.channel_count = static_cast<std::uint32_t>(model.channel_count);
+  out.stale_channels = st.counters.stale_channels;
+  out.faulted_channels = st.counters.faulted_channels;
+  out.clamped_dofs = st.counters.clamped_dofs;
+  for (std::size_t b = 0; b < model.bone_count; ++b) {
+    const BonePose& p = st.bones[b];
+    out.bones[b] = {{p.position.x, p.position.y, p.position.z},
+                    {p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z},
+                    p.flags};
+  }
+  for (std::size_t d = 0; d < model.dof_count; ++d) out.dof[d] = st.dof[d];
+  for (std::size_t c = 0; c < model.channel_count; ++c) {
+    const ChannelState& cs = st.channels[c];
+    ChannelSample& o = out.channels[c];
+    o.raw = cs.last_raw;
+    o.angle = cs.angle;
+    o.filtered = cs.filtered;
+    o.last_ns = cs.seen ? cs.last_ns : 0;
+    o.health = !cs.seen ? ChannelHealth::unseen
+               : cs.faulted ? ChannelHealth::faulted
+               : t_ns - cs.last_ns > model.channels[c].stale_timeout_ns ? ChannelHealth::stale
+                                                                        : ChannelHealth::fresh;
+  }
+}
+
 std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::int64_t wake,
-                      std::span<PoseSink* const> sinks, Recorder* recorder) noexcept {
+                      std::span<PoseSink* const> sinks, Recorder* recorder, const LoopStats* stats,
+                      std::int64_t latency_ns) noexcept {
   const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+  CycleSnapshot& snap = *m.snapshot;
+  const std::size_t nsrc = std::min(m.sources.size(), kMaxTransports);
   std::size_t n = 0;
-  for (auto& s : m.sources) n += s->poll(buf.subspan(n), wake);
+  for (std::size_t i = 0; i < m.sources.size(); ++i) {
+    const std::size_t got = m.sources[i]->poll(buf.subspan(n), wake);
+    if (i < nsrc) snap.transports[i].readings = static_cast<std::uint32_t>(got);
+    n += got;
+  }
   if (recorder != nullptr) recorder->end_cycle(wake);
-  step(model, st, std::span<const Reading>(buf.data(), n), wake);
+  const StepStatus status = step(model, st, std::span<const Reading>(buf.data(), n), wake);
   for (auto* sink : sinks) sink->publish(model, st, wake);
+  // The snapshot: filled once, handed to every reader (lock-free, never waits).
+  ++snap.seq;
+  snap.status = static_cast<std::uint8_t>(status);
+  fill_snapshot(model, st, wake, snap);
+  snap.transport_count = static_cast<std::uint32_t>(nsrc);
+  for (std::size_t i = 0; i < nsrc; ++i) {
+    snap.transports[i].state = m.sources[i]->state();
+    snap.transports[i].link = m.sources[i]->counters();
+  }
+  if (stats != nullptr) {
+    LoopSample& l = snap.loop;
+    l.cycles = stats->cycles.load(std::memory_order_relaxed) + 1;
+    l.overruns = stats->overruns.load(std::memory_order_relaxed);
+    l.readings = stats->readings.load(std::memory_order_relaxed) + n;
+    l.latency_ns = latency_ns;
+    l.worst_latency_ns = stats->worst_latency_ns.load(std::memory_order_relaxed);
+    l.worst_cycle_ns = stats->worst_cycle_ns.load(std::memory_order_relaxed);
+    for (std::size_t k = 0; k < l.latency_histogram.size(); ++k)
+      l.latency_histogram[k] = stats->latency.buckets[k].load(std::memory_order_relaxed);
+  } else {
+    snap.loop.cycles = snap.seq;
+    snap.loop.readings += n;
+  }
+  for (auto& r : m.snapshot_readers) {
+    r->back() = snap;
+    r->publish();
+  }
   return n;
 }
 
+std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<const LinkEvent> link_events) {
+  std::string j = fmt::format("{{\"cycles\": {}, \"overruns\": {}, \"readings\": {}, \"stale_channels\": {}, "
+                              "\"faulted_channels\": {},\n \"sources\": [",
+                              stats.cycles.load(), stats.overruns.load(), stats.readings.load(),
+                              stats.stale_channels.load(), stats.faulted_channels.load());
+  for (std::size_t i = 0; i < m.sources.size(); ++i)
+    j += fmt::format("{}\n  {{\"describe\": \"{}\", \"state\": \"{}\", \"counters\": {}}}", i ? "," : "",
+                     m.sources[i]->describe(), link_state_name(m.sources[i]->state()), m.sources[i]->stats_json());
+  j += "],\n \"link_events\": [";
+  for (std::size_t i = 0; i < link_events.size(); ++i)
+    j += fmt::format("{}\n  {{\"t_ns\": {}, \"source\": {}, \"state\": \"{}\"}}", i ? "," : "", link_events[i].t_ns,
+                     link_events[i].source, link_state_name(link_events[i].state));
+  j += "]}\n";
+  return j;
+}
 
 std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions& o, std::span<PoseSink* const> sinks,
                                   LoopStats& stats, const std::atomic<bool>& stop, std::uint64_t max_cycles,
-                                  const LoopExtras& x) {
+                                  const LoopExtras& x, std::atomic<bool>* ready) {
   std::vector<std::string> warnings;
 #ifndef OSTEON_SANITIZED
   if (o.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
@@ -735,6 +795,8 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
       warnings.push_back(fmt::format("CPU affinity {} refused ({})", o.cpu, std::strerror(rc)));
   }
   for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
+  m.snapshot->loop.rate_hz = o.rate_hz;  // (the cycle leaves it as it is)
+  if (ready != nullptr) ready->store(true, std::memory_order_release);
   std::array<Reading, 1024> readings{};
   std::array<LinkState, 64> link{};
   const std::size_t nsrc = std::min(m.sources.size(), link.size());
@@ -759,7 +821,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
         x.log->log(wake, "overrun #{} at cycle {}: woke {} us late; schedule re-anchored", k + 1, cycle, latency / 1000);
       next = wake;
     }
-    const std::size_t n = run_cycle(m, st, readings, wake, sinks, x.recorder);
+    const std::size_t n = run_cycle(m, st, readings, wake, sinks, x.recorder, &stats, latency);
     const std::int64_t handed = now_ns();
     store_max(stats.worst_cycle_ns, handed - wake);
     if (n > 0) {

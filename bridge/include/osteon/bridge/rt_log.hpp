@@ -2,7 +2,7 @@
 // Logging from the real-time thread: messages are formatted into fixed-size slots of a
 // lock-free SPSC ring (no allocation, no lock, no system call); an ordinary thread drains them
 // and prints. A full ring drops the message and counts it.
-#include <osteon/hil_mocks/spsc_ring.hpp>
+#include <osteon/rt_core/spsc_ring.hpp>
 
 #include <fmt/format.h>
 

@@ -8,12 +8,12 @@
 #include <osteon/firmware_bridge/cia406.hpp>
 #include <osteon/firmware_bridge/hid_map.hpp>
 #include <osteon/firmware_bridge/quadrature.hpp>
-#include <osteon/hil_mocks/mock_mannequin.hpp>
 #include <osteon/rt_core/rig_config.hpp>
 #include <osteon/rt_core/step.hpp>
 
-#include "recording.hpp"
-#include "rt_log.hpp"
+#include <osteon/bridge/recording.hpp>
+#include <osteon/bridge/rt_log.hpp>
+#include <osteon/bridge/snapshot.hpp>
 
 #include <array>
 #include <atomic>
@@ -35,6 +35,9 @@ class Source {
   virtual std::size_t poll(std::span<Reading> out, std::int64_t now_ns) noexcept = 0;
   [[nodiscard]] virtual std::string describe() const = 0;
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
+  // The transport's link counters (received, dropped, errors, reconnects). noexcept, no
+  // allocation: the cycle copies them into its snapshot.
+  [[nodiscard]] virtual LinkCounters counters() const noexcept = 0;
   // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
   [[nodiscard]] virtual RecordedTransport stream() const = 0;
   // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
@@ -53,15 +56,33 @@ class Source {
 
 [[nodiscard]] std::string_view link_state_name(LinkState s) noexcept;
 
-// Where the sources get their transports: the real drivers (default), or a replay.
+// A kind = "mock" transport of a config: a mannequin simulated in process, sending the
+// reference protocol (docs/protocol.md) on an in-process CAN bus named "mock0". The bridge only
+// describes it; a transport factory that can simulate it (osteon::hil_mocks'
+// MockMannequinTransports: `osteon demo`, the tests) builds it.
+struct MockMannequinSpec {
+  std::vector<std::string> joints;  // the protocol's joints, in order: the rig's channel names
+  std::vector<double> zero_counts;  // each joint's 12-bit absolute encoder: count at angle 0
+  std::vector<double> directions;   // +1 / -1
+  bool fd = false;                  // one CAN FD frame instead of classic frames
+  std::filesystem::path keyframes;  // CSV keyframes (mock_mannequin.hpp); empty: a walking gait
+};
+
+// Where the sources get their transports: the real drivers (default, device_transports()), a
+// replay (replay_transports()), or the mocks of osteon::hil_mocks. The seam through which tests,
+// replay and the demo plug in from outside: the bridge itself knows no mock.
+// `index`: the transport's position in the config's [[transports]].
 class TransportFactory {
  public:
   virtual ~TransportFactory() = default;
-  // `index`: the transport's position in the config; `mock`: a kind = "mock" transport.
-  virtual Result<std::unique_ptr<CanTransport>> can(std::size_t index, const SocketCanOptions& o, bool mock) = 0;
+  virtual Result<std::unique_ptr<CanTransport>> can(std::size_t index, const SocketCanOptions& o) = 0;
   virtual Result<std::unique_ptr<HidTransport>> hid(std::size_t index, const HidOptions& o) = 0;
   virtual Result<std::unique_ptr<GpioTransport>> gpio(std::size_t index, const GpioOptions& o) = 0;
+  // Default: refused (the real drivers cannot simulate a mannequin).
+  virtual Result<std::unique_ptr<CanTransport>> mock(std::size_t index, const MockMannequinSpec& spec);
 };
+// The real drivers: SocketCAN, hidapi (hidraw), libgpiod.
+[[nodiscard]] std::unique_ptr<TransportFactory> device_transports();
 // Replay transports: each hands out what the recording's transport of the same index read in
 // the current cycle. Fails when a config transport does not match the recording's.
 [[nodiscard]] std::unique_ptr<TransportFactory> replay_transports(Replay& replay);
@@ -83,6 +104,10 @@ struct Mannequin {
   std::vector<std::unique_ptr<Source>> sources;
   LoopOptions loop;
   std::filesystem::path calibration_file;  // may be empty
+  // The cycle's snapshot: filled once per cycle in `snapshot`, then copied into every reader's
+  // triple buffer (readers are added before the loop starts: add_snapshot_reader).
+  std::unique_ptr<CycleSnapshot> snapshot = std::make_unique<CycleSnapshot>();
+  std::vector<std::unique_ptr<SnapshotChannel>> snapshot_readers;
 
   Mannequin() = default;
   Mannequin(Mannequin&& o) noexcept
@@ -92,7 +117,15 @@ struct Mannequin {
         retired(std::move(o.retired)),
         sources(std::move(o.sources)),
         loop(o.loop),
-        calibration_file(std::move(o.calibration_file)) {}
+        calibration_file(std::move(o.calibration_file)),
+        snapshot(std::move(o.snapshot)),
+        snapshot_readers(std::move(o.snapshot_readers)) {}
+  // A new reader of the cycle's snapshots (load time, before the loop runs): one thread takes
+  // from it (SnapshotChannel::take / front).
+  SnapshotChannel& add_snapshot_reader() {
+    snapshot_readers.push_back(std::make_unique<SnapshotChannel>());
+    return *snapshot_readers.back();
+  }
   Mannequin& operator=(Mannequin&&) = delete;
 };
 
@@ -115,8 +148,9 @@ struct Mannequin {
 // calibration file atomically.
 [[nodiscard]] Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& state, const std::filesystem::path& file);
 
-// The built-in demo: the generic skeleton, the mock mannequin walking, in process.
-[[nodiscard]] std::string_view demo_config_text() noexcept;
+// The reference protocol's DBC and HID report map (firmware_bridge/data), built in.
+[[nodiscard]] std::string_view reference_dbc_text() noexcept;
+[[nodiscard]] std::string_view reference_hid_map_text() noexcept;
 
 // ---- the loop ----
 
@@ -161,15 +195,27 @@ class PoseSink {
 };
 
 // Runs the loop until `stop` is set or `max_cycles` (0: no limit) cycles ran. Prints one-line
-// warnings for what it could not get (SCHED_FIFO, mlockall, affinity). Returns the warnings.
+// warnings for what it could not get (SCHED_FIFO, mlockall, affinity), then sets `ready` (if
+// given) and starts the cycles. Returns the warnings.
 std::vector<std::string> run_loop(Mannequin& m, PoseState& state, const LoopOptions& options,
                                   std::span<PoseSink* const> sinks, LoopStats& stats, const std::atomic<bool>& stop,
-                                  std::uint64_t max_cycles = 0, const LoopExtras& extras = {});
+                                  std::uint64_t max_cycles = 0, const LoopExtras& extras = {},
+                                  std::atomic<bool>* ready = nullptr);
 
-// One cycle, as the loop and the replay run it: poll every source at `wake`, step, publish.
-// Returns the number of readings. noexcept, no allocation.
+// One cycle, as the loop, the replay, the tests and an embedding host run it: poll every
+// source at `wake`, step, publish to the sinks, fill the cycle snapshot (with `stats`, the
+// loop's statistics, when a loop runs it) and hand it to every snapshot reader. Returns the
+// number of readings. noexcept, no allocation. The one cycle function of osteon.
 std::size_t run_cycle(Mannequin& m, PoseState& state, std::span<Reading> buffer, std::int64_t wake,
-                      std::span<PoseSink* const> sinks, Recorder* recorder) noexcept;
+                      std::span<PoseSink* const> sinks, Recorder* recorder, const LoopStats* stats = nullptr,
+                      std::int64_t latency_ns = 0) noexcept;
+// The sources' counters and link state changes as JSON (`osteon run --stats`; not real-time).
+struct LinkEvent {
+  std::int64_t t_ns = 0;
+  std::size_t source = 0;
+  LinkState state = LinkState::closed;
+};
+[[nodiscard]] std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<const LinkEvent> link_events);
 
 struct ReplayOptions {
   double speed = 1.0;  // 0: as fast as possible

@@ -2,7 +2,7 @@
 // The loop's hand-off to the simulator outputs (osteon::outputs): each cycle's pose becomes one
 // PoseFrame, published to every output (each copies it into its own lock-free ring, or its
 // shared memory seqlock; the I/O happens on the outputs' own threads).
-#include "bridge.hpp"
+#include <osteon/bridge/bridge.hpp>
 
 #include <osteon/outputs/openigtlink.hpp>
 #include <osteon/outputs/output.hpp>

@@ -1,4 +1,4 @@
-#include "recording.hpp"
+#include <osteon/bridge/recording.hpp>
 
 #include <fmt/format.h>
 #include <time.h>

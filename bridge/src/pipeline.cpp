@@ -1,0 +1,175 @@
+#include <osteon/bridge/pipeline.hpp>
+
+#include <osteon/rt_core/clock.hpp>
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <exception>
+
+namespace osteon::bridge {
+
+namespace {
+// No exception crosses the API: whatever escapes (allocation failure, a library's throw)
+// becomes an internal error value.
+template <class F>
+auto guarded(std::string_view what, F&& f) noexcept -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::exception& e) {
+    return fail(ErrorKind::internal, fmt::format("{}: {}", what, e.what()));
+  } catch (...) {
+    return fail(ErrorKind::internal, fmt::format("{}: unknown exception", what));
+  }
+}
+}  // namespace
+
+Pipeline::Pipeline(Mannequin m) : m_(std::move(m)), state_(std::make_unique<PoseState>(*m_.active.load())) {
+  latest_ = &m_.add_snapshot_reader();
+}
+
+std::unique_ptr<Pipeline> Pipeline::from(Mannequin m) { return std::unique_ptr<Pipeline>(new Pipeline(std::move(m))); }
+
+Result<std::unique_ptr<Pipeline>> Pipeline::load(const std::filesystem::path& config, TransportFactory* transports) noexcept {
+  return guarded("load " + config.string(), [&]() -> Result<std::unique_ptr<Pipeline>> {
+    auto dev = transports == nullptr ? device_transports() : nullptr;
+    auto m = load_mannequin(config, transports != nullptr ? *transports : *dev);
+    if (!m) return std::unexpected(m.error());
+    return from(std::move(*m));
+  });
+}
+
+Result<std::unique_ptr<Pipeline>> Pipeline::parse(std::string_view text, const std::string& source,
+                                                   const std::filesystem::path& base_dir,
+                                                   TransportFactory* transports) noexcept {
+  return guarded("parse " + source, [&]() -> Result<std::unique_ptr<Pipeline>> {
+    auto m = parse_mannequin(text, source, base_dir, true, transports);
+    if (!m) return std::unexpected(m.error());
+    return from(std::move(*m));
+  });
+}
+
+Pipeline::~Pipeline() { stop(); }
+
+Result<void> Pipeline::not_running(std::string_view what) const {
+  if (started_.load()) return fail(ErrorKind::invalid, fmt::format("{}: the pipeline's loop has already started", what));
+  return {};
+}
+
+Result<void> Pipeline::add_outputs(const OutputFlags& flags) noexcept {
+  return guarded("outputs", [&]() -> Result<void> {
+    if (auto ok = not_running("add_outputs"); !ok) return ok;
+    if (outputs_) return fail(ErrorKind::invalid, "add_outputs: outputs were already added");
+    auto sink = OutputsSink::create(flags, *m_.model);
+    if (!sink) return std::unexpected(sink.error());
+    outputs_ = std::move(*sink);
+    sinks_.push_back(outputs_.get());
+    return {};
+  });
+}
+
+Result<void> Pipeline::add_sink(PoseSink& sink) noexcept {
+  return guarded("add_sink", [&]() -> Result<void> {
+    if (auto ok = not_running("add_sink"); !ok) return ok;
+    sinks_.push_back(&sink);
+    return {};
+  });
+}
+
+Result<void> Pipeline::record(RecorderOptions options) noexcept {
+  return guarded("record", [&]() -> Result<void> {
+    if (auto ok = not_running("record"); !ok) return ok;
+    std::vector<RecordedTransport> streams;
+    for (const auto& s : m_.sources) streams.push_back(s->stream());
+    auto r = Recorder::start(options, std::move(streams));
+    if (!r) return std::unexpected(r.error());
+    recorder_ = std::move(*r);
+    for (std::size_t i = 0; i < m_.sources.size(); ++i)
+      m_.sources[i]->attach_recorder(recorder_.get(), static_cast<std::uint16_t>(i));
+    return {};
+  });
+}
+
+Result<SnapshotChannel*> Pipeline::add_snapshot_reader() noexcept {
+  return guarded("add_snapshot_reader", [&]() -> Result<SnapshotChannel*> {
+    if (auto ok = not_running("add_snapshot_reader"); !ok) return std::unexpected(ok.error());
+    return &m_.add_snapshot_reader();
+  });
+}
+
+Result<void> Pipeline::start(std::uint64_t max_cycles) noexcept { return start(m_.loop, max_cycles); }
+
+Result<void> Pipeline::start(const LoopOptions& options, std::uint64_t max_cycles) noexcept {
+  return guarded("start", [&]() -> Result<void> {
+    if (started_.exchange(true)) return fail(ErrorKind::invalid, "start: the pipeline's loop has already started");
+    running_.store(true, std::memory_order_release);
+    LoopExtras extras;
+    extras.recorder = recorder_.get();
+    extras.log = &log_;
+    loop_ = std::thread([this, options, max_cycles, extras] {
+      // run_loop prints its warnings before the first cycle; keep them for the caller too.
+      warnings_ = run_loop(m_, *state_, options, sinks_, stats_, stop_, max_cycles, extras, &ready_);
+      running_.store(false, std::memory_order_release);
+    });
+    // Link state changes as they happen (polled every 2 ms off the real-time thread).
+    watcher_ = std::thread([this] {
+      std::vector<LinkState> last;
+      for (const auto& s : m_.sources) last.push_back(s->state());
+      while (running_.load(std::memory_order_acquire)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        for (std::size_t i = 0; i < m_.sources.size(); ++i) {
+          const LinkState now = m_.sources[i]->state();
+          if (now == last[i]) continue;
+          link_events_.push_back({monotonic_ns(), i, now});
+          last[i] = now;
+        }
+      }
+    });
+    // Back once the loop has set itself up (the warnings are known).
+    while (!ready_.load(std::memory_order_acquire) && running_.load(std::memory_order_acquire))
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    return {};
+  });
+}
+
+bool Pipeline::wait(int timeout_ms) noexcept {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms < 0 ? 0 : timeout_ms);
+  while (running_.load(std::memory_order_acquire)) {
+    if (timeout_ms >= 0 && std::chrono::steady_clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return true;
+}
+
+void Pipeline::stop() noexcept {
+  stop_.store(true, std::memory_order_relaxed);
+  if (loop_.joinable()) loop_.join();
+  if (watcher_.joinable()) watcher_.join();
+  running_.store(false, std::memory_order_release);
+  try {
+    if (recorder_) recorder_->stop();
+  } catch (...) {  // (the recorder reports its own write errors in its counters)
+  }
+  if (outputs_) outputs_->stop();
+}
+
+std::size_t Pipeline::cycle(std::int64_t wake_ns) noexcept {
+  if (started_.load(std::memory_order_relaxed)) return 0;  // the loop thread owns the cycle
+  return run_cycle(m_, *state_, readings_, wake_ns, sinks_, recorder_.get());
+}
+
+bool Pipeline::latest(CycleSnapshot& out) noexcept {
+  std::lock_guard lock(latest_mutex_);  // readers only: the cycle never waits on it
+  latest_->take();
+  if (latest_->published() == 0) return false;
+  out = latest_->front();
+  return true;
+}
+
+std::string Pipeline::stats_json() const { return bridge::stats_json(m_, stats_, link_events_); }
+
+Result<void> Pipeline::reload_calibration() noexcept {
+  return guarded("reload_calibration", [&]() -> Result<void> { return bridge::reload_calibration(m_); });
+}
+
+}  // namespace osteon::bridge

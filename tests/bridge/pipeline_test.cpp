@@ -1,0 +1,144 @@
+// The embedding API (osteon/bridge/pipeline.hpp): the pipeline driven one cycle at a time from a
+// host loop (simulated time: exact values), its own loop thread read from another thread through
+// the snapshot (TSan: label unit, name Pipeline* in the tsan preset's filter), errors as values.
+#include <osteon/bridge/pipeline.hpp>
+#include <osteon/hil_mocks/mock_mannequin_transports.hpp>
+#include "../anatomy/test_util.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+namespace {
+using namespace osteon::bridge;
+constexpr std::int64_t kMs = 1'000'000;
+
+std::unique_ptr<Pipeline> demo(osteon::mocks::MockMannequinTransports& t) {
+  auto p = Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &t);
+  EXPECT_TRUE(p) << p.error().message;
+  return p ? std::move(*p) : nullptr;
+}
+
+TEST(PipelineHostLoop, EveryCycleIsInTheSnapshotExactlyAsTheStateHasIt) {
+  osteon::mocks::MockMannequinTransports t;
+  auto p = demo(t);
+  ASSERT_TRUE(p);
+  auto snap = std::make_unique<CycleSnapshot>();
+  EXPECT_FALSE(p->latest(*snap));  // no cycle yet
+  const std::int64_t t0 = 2'000'000'000;
+  std::size_t readings = 0;
+  for (int k = 0; k < 400; ++k) readings += p->cycle(t0 + k * kMs);
+  ASSERT_TRUE(p->latest(*snap));
+  const auto& m = p->model();
+  EXPECT_EQ(snap->seq, 400u);
+  EXPECT_EQ(snap->t_ns, t0 + 399 * kMs);
+  EXPECT_EQ(snap->bone_count, m.bone_count);
+  EXPECT_EQ(snap->channel_count, m.channel_count);
+  EXPECT_EQ(snap->dof_count, m.dof_count);
+  EXPECT_EQ(snap->transport_count, 1u);
+  // The demo's mock mannequin sends every channel every cycle (reference protocol, 8 frames).
+  EXPECT_EQ(snap->transports[0].readings, m.channel_count);
+  EXPECT_EQ(snap->transports[0].state, osteon::LinkState::up);
+  EXPECT_EQ(snap->transports[0].link.received, 400u * 8u);
+  EXPECT_EQ(readings, 400u * m.channel_count);
+  EXPECT_EQ(snap->loop.readings, readings);
+  const auto& st = p->state();
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    EXPECT_EQ(snap->bones[b].position[0], st.bones[b].position.x) << m.bone_names[b];
+    EXPECT_EQ(snap->bones[b].position[1], st.bones[b].position.y);
+    EXPECT_EQ(snap->bones[b].position[2], st.bones[b].position.z);
+    EXPECT_EQ(snap->bones[b].orientation[0], st.bones[b].orientation.w);
+    EXPECT_EQ(snap->bones[b].orientation[3], st.bones[b].orientation.z);
+    EXPECT_EQ(snap->bones[b].flags, st.bones[b].flags);
+  }
+  for (std::size_t d = 0; d < m.dof_count; ++d) EXPECT_EQ(snap->dof[d], st.dof[d]);
+  for (std::size_t c = 0; c < m.channel_count; ++c) {
+    EXPECT_EQ(snap->channels[c].health, ChannelHealth::fresh) << m.channel_names[c];
+    EXPECT_EQ(snap->channels[c].raw, st.channels[c].last_raw);
+    EXPECT_EQ(snap->channels[c].filtered, st.channels[c].filtered);
+    EXPECT_EQ(snap->channels[c].last_ns, t0 + 399 * kMs);
+  }
+  // The walking mannequin moved the knees: the snapshot's DOFs are not at neutral.
+  double moved = 0.0;
+  for (std::size_t d = 0; d < m.dof_count; ++d) moved = std::max(moved, std::abs(snap->dof[d]));
+  EXPECT_GT(moved, 0.1);
+  // 100 ms without cycles' readings: the channels go stale in the snapshot (stale timeout 50 ms).
+  p->mannequin().sources.clear();
+  p->cycle(t0 + 500 * kMs);
+  ASSERT_TRUE(p->latest(*snap));
+  EXPECT_EQ(snap->seq, 401u);
+  EXPECT_EQ(snap->transport_count, 0u);
+  for (std::size_t c = 0; c < m.channel_count; ++c) EXPECT_EQ(snap->channels[c].health, ChannelHealth::stale);
+  EXPECT_EQ(snap->stale_channels, m.channel_count);
+}
+
+TEST(PipelineOwnThread, ALoopThreadAndAReaderThreadNeverSeeATornSnapshot) {
+  osteon::mocks::MockMannequinTransports t;
+  auto p = demo(t);
+  ASSERT_TRUE(p);
+  auto reader = p->add_snapshot_reader();
+  ASSERT_TRUE(reader);
+  LoopOptions lo = p->mannequin().loop;
+  lo.priority = 0;
+  lo.lock_memory = false;
+  lo.rate_hz = 2000.0;
+  std::atomic<bool> done{false};
+  std::uint64_t taken = 0, last_seq = 0, bad = 0;
+  std::thread consumer([&] {  // the DDS output / operator page pattern: its own reader
+    while (!done.load()) {
+      if ((*reader)->take()) {
+        const CycleSnapshot& s = (*reader)->front();
+        if (s.seq < last_seq || s.loop.cycles != s.seq) ++bad;
+        for (std::uint32_t b = 0; b < s.bone_count; ++b) {
+          const auto& q = s.bones[b].orientation;
+          if (std::abs(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] - 1.0) > 1e-9) ++bad;
+        }
+        last_seq = s.seq;
+        ++taken;
+      }
+      std::this_thread::yield();
+    }
+  });
+  ASSERT_TRUE(p->start(lo, 600));
+  EXPECT_FALSE(p->start(lo, 600));  // once
+  EXPECT_FALSE(p->add_outputs({}));  // not while it runs: an error value, not an exception
+  auto snap = std::make_unique<CycleSnapshot>();
+  std::uint64_t latest_seen = 0;
+  for (int i = 0; i < 2000 && p->running(); ++i) {  // a third thread: latest()
+    if (p->latest(*snap)) {
+      EXPECT_GE(snap->seq, latest_seen);
+      latest_seen = snap->seq;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(p->wait(10'000));
+  done.store(true);
+  consumer.join();
+  p->stop();
+  EXPECT_EQ(p->stats().cycles.load(), 600u);
+  ASSERT_TRUE(p->latest(*snap));
+  EXPECT_EQ(snap->seq, 600u);
+  EXPECT_EQ(snap->loop.cycles, 600u);
+  EXPECT_EQ(snap->loop.rate_hz, 2000.0);
+  EXPECT_EQ(bad, 0u);
+  EXPECT_GT(taken, 0u);
+  EXPECT_GT(latest_seen, 0u);
+  EXPECT_EQ(p->cycle(1), 0u);  // started once: the loop thread owned the cycle
+}
+
+TEST(PipelineErrors, BadConfigsAndMissingDevicesAreValuesNamingTheKey) {
+  auto bad = Pipeline::parse("format = \"osteon-mannequin/1\"\n[anatomy]\nbuiltin = true\n", "m.toml", ".");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("m.toml"), std::string::npos) << bad.error().message;
+  // kind = "mock" with the real drivers only: refused, naming the transport.
+  auto real = Pipeline::parse(osteon::mocks::demo_config_text(), "demo.toml", ".");
+  ASSERT_FALSE(real);
+  EXPECT_NE(real.error().message.find("transports[0]"), std::string::npos) << real.error().message;
+  auto missing = Pipeline::load("/nonexistent/mannequin.toml");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("/nonexistent/mannequin.toml"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,50 @@
+# Install the build tree, build examples/embed against the prefix alone, run it twice (the
+# host's own loop; the pipeline's loop thread), check the pose lines with an independent reader.
+file(REMOVE_RECURSE ${WORK_DIR})
+execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
+  OUTPUT_QUIET RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "install failed: ${rc}")
+endif()
+set(extra "")
+if(SANITIZE)
+  list(APPEND extra "-DCMAKE_CXX_FLAGS=-fsanitize=${SANITIZE}" "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${SANITIZE}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build -G ${GENERATOR}
+  -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF -DCMAKE_BUILD_TYPE=Release ${extra}
+  RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "examples/embed: configure failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "examples/embed: build failed: ${rc}")
+endif()
+set(exe ${WORK_DIR}/build/osteon-embed-example)
+execute_process(COMMAND ${exe} --cycles 2000 --poses ${WORK_DIR}/host-loop.jsonl RESULT_VARIABLE rc ERROR_VARIABLE err)
+message(STATUS "host loop: ${err}")
+if(rc)
+  message(FATAL_ERROR "osteon-embed-example (host loop) failed: ${rc}")
+endif()
+execute_process(COMMAND ${exe} --cycles 500 --own-thread --poses ${WORK_DIR}/own-thread.jsonl RESULT_VARIABLE rc ERROR_VARIABLE err)
+message(STATUS "own thread: ${err}")
+if(rc)
+  message(FATAL_ERROR "osteon-embed-example (own thread) failed: ${rc}")
+endif()
+# Without --poses: pose lines on stdout.
+execute_process(COMMAND ${exe} --cycles 50 RESULT_VARIABLE rc OUTPUT_FILE ${WORK_DIR}/stdout.jsonl ERROR_QUIET)
+if(rc)
+  message(FATAL_ERROR "osteon-embed-example (stdout) failed: ${rc}")
+endif()
+# The bones' parents, from the installed osteon (the demo's anatomy is the built-in model).
+execute_process(COMMAND ${WORK_DIR}/prefix/bin/osteon frames --builtin -q -o ${WORK_DIR}/frames.json RESULT_VARIABLE rc)
+if(rc)
+  message(FATAL_ERROR "osteon frames --builtin failed: ${rc}")
+endif()
+execute_process(COMMAND ${PYTHON} ${CHECK} ${WORK_DIR}/frames.json
+    ${WORK_DIR}/host-loop.jsonl:2000 ${WORK_DIR}/own-thread.jsonl:500 ${WORK_DIR}/stdout.jsonl:50
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+message(STATUS "check_poses: ${out}${err}")
+if(rc)
+  message(FATAL_ERROR "the embedded pipeline's pose lines failed the check")
+endif()
