@@ -4,7 +4,7 @@
 # policy, statistics), the cycle snapshot, the real-time log, record and replay, the bench's
 # measuring loop and the embedding API (pipeline.hpp). The daemon (apps/osteon), the tests and a
 # simulator's own process all link this one. It knows no mock: mocks plug in through the
-# TransportFactory seam (osteon::hil_mocks).
+# TransportFactory seam, from outside.
 file(READ ${PROJECT_SOURCE_DIR}/firmware_bridge/data/osteon-mannequin.dbc OSTEON_REF_DBC)
 file(READ ${PROJECT_SOURCE_DIR}/firmware_bridge/data/osteon-mannequin-hid.toml OSTEON_REF_HID)
 configure_file(src/reference_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/reference_data.cpp @ONLY)

@@ -14,6 +14,7 @@
 //       times; exit status 0 when all pass.
 //   osteon-mock-mannequin exit CODE   QEMU isa-debug-exit (port 0xf4): QEMU exits (CODE << 1) | 1.
 #include <osteon/bridge/bridge.hpp>
+#include <osteon/rt_core/clock.hpp>
 
 #include <osteon/drivers/socketcan.hpp>
 #include <osteon/firmware_bridge/reference_protocol.hpp>
@@ -50,11 +51,7 @@ double kHoldS = 0.4;  // --hold: seconds each pose is held (drive and verify mus
 constexpr double kRampS = 0.12;  // a transition between two held poses
 constexpr double kRateHz = 200.0;
 
-std::int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
+std::int64_t mono_ns() { return osteon::monotonic_ns(); }
 
 void sleep_until(std::int64_t t_ns) {
   timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};

@@ -1,5 +1,7 @@
 #include <osteon/bridge/bench.hpp>
 
+#include <osteon/rt_core/clock.hpp>
+
 #include <fmt/format.h>
 #include <pthread.h>
 #include <sched.h>
@@ -14,11 +16,7 @@
 namespace osteon::bridge {
 
 namespace {
-std::int64_t mono_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+std::int64_t mono_ns() noexcept { return monotonic_ns(); }
 
 // The baseline: nothing but the absolute-time sleep and the measurement, same re-anchoring.
 std::uint64_t bare_loop(std::span<std::int64_t> out, double rate_hz) noexcept {

@@ -1,5 +1,7 @@
 #include <osteon/bridge/recording.hpp>
 
+#include <osteon/rt_core/clock.hpp>
+
 #include <fmt/format.h>
 #include <time.h>
 
@@ -25,12 +27,6 @@ std::string_view to_string(StreamKind k) noexcept {
 namespace {
 
 constexpr char kHex[] = "0123456789ABCDEF";
-
-std::int64_t clock_ns(clockid_t id) noexcept {
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 std::string toml_quoted(const std::string& v) {
   std::ostringstream o;

@@ -1,6 +1,7 @@
 #include "threaded_output.hpp"
 
 #include <osteon/outputs/pose_frame.hpp>
+#include <osteon/rt_core/clock.hpp>
 
 #include <cmath>
 #include <ctime>
@@ -29,9 +30,7 @@ void fill_pose_frame(const SkeletonModel& model, const PoseState& state, std::ui
 void PoseFrameSource::fill(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns,
                            PoseFrame& out) noexcept {
   if (next_seq_ == 0) {
-    timespec ts{};
-    clock_gettime(CLOCK_REALTIME, &ts);
-    wall_ns_first_ = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    wall_ns_first_ = realtime_ns();
     t_ns_first_ = t_ns;
   }
   fill_pose_frame(model, state, next_seq_++, t_ns, t_ns_first_, wall_ns_first_, out);

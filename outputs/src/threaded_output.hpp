@@ -1,6 +1,6 @@
 #pragma once
 // The common half of the ring-and-worker outputs (OpenIGTLink, UDP, pose lines): publish()
-// decimates and pushes into a lock-free SPSC ring (osteon::SpscRing from hil_mocks, header
+// decimates and pushes into a lock-free SPSC ring (osteon::SpscRing, osteon/rt_core/spsc_ring.hpp, header
 // only); a worker std::thread drains it and calls handle(), polls for housekeeping (accepting
 // clients) and sleeps 1 ms when the ring is empty. The real-time side touches only the ring,
 // the decimator and relaxed atomic counters: no lock, no allocation, no system call.

@@ -4,6 +4,7 @@
 #include <osteon/bridge/bridge.hpp>
 #include <osteon/hil_mocks/mock_mannequin_transports.hpp>
 #include <osteon/bridge/outputs_sink.hpp>
+#include <osteon/bridge/pipeline.hpp>
 #include "../anatomy/test_util.hpp"
 #include "../support/alloc_guard.hpp"
 
@@ -62,6 +63,40 @@ TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
   (*rec)->stop();
   EXPECT_EQ((*rec)->counters().cycles, 5001u);
   (*sink)->stop();
+}
+
+// The embedding API's host-driven cycle: poll, step, the outputs, the snapshot into two readers.
+TEST(BridgeAlloc, PipelineCycleWithOutputsAndSnapshotReadersAllocatesNothing) {
+  osteon::test::TempDir dir;
+  osteon::mocks::MockMannequinTransports demo_transports;
+  auto p = Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &demo_transports);
+  ASSERT_TRUE(p) << p.error().message;
+  OutputFlags flags;
+  flags.poses = (dir.path() / "poses.jsonl").string();
+  flags.udp = "127.0.0.1:9";
+  ASSERT_TRUE((*p)->add_outputs(flags));
+  auto reader = (*p)->add_snapshot_reader();
+  ASSERT_TRUE(reader);
+  auto snap = std::make_unique<CycleSnapshot>();
+  std::int64_t t = 1'000'000'000;
+  (*p)->cycle(t);  // first cycle outside (the outputs' lazy first-frame setup)
+  std::size_t readings = 0, count = 0;
+  {
+    AllocGuard guard;
+    for (int k = 0; k < 3000; ++k) {
+      t += 1'000'000;
+      readings += (*p)->cycle(t);
+      if (k % 10 == 0) {  // a reader in the same thread: take() and latest() allocate nothing either
+        (void)(*reader)->take();
+        (void)(*p)->latest(*snap);
+      }
+    }
+    count = AllocGuard::count();
+  }
+  EXPECT_EQ(count, 0u);
+  EXPECT_EQ(readings, 3000u * (*p)->model().channel_count);
+  EXPECT_EQ(snap->bone_count, (*p)->model().bone_count);
+  (*p)->stop();
 }
 
 TEST(BridgeAlloc, GuardSelfTestCountsAnAllocation) {
