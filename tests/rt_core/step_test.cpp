@@ -1,4 +1,4 @@
-// The cycle: rest pose, joint round trips, rigidity, skinning outputs, velocity, no drift,
+// The cycle: rest pose, joint round trips, rigidity, skinning outputs, velocity, long-run state,
 // limits, stale and fault policies, transmissions.
 #include "test_model.hpp"
 
@@ -225,25 +225,124 @@ TEST(Step, AngularVelocityOfAKneeTurningAtAConstantRate) {
 }
 
 #ifdef OSTEON_SANITIZED
-constexpr int kDriftCycles = 100'000;  // sanitizer builds are ~50x slower; native runs do 1,000,000
+constexpr int kLongRunCycles = 100'000;  // sanitizer builds are ~50x slower; native runs do 1,000,000
 #else
-constexpr int kDriftCycles = 1'000'000;
+constexpr int kLongRunCycles = 1'000'000;
 #endif
 
-TEST(Step, NoDriftOverAMillionCycles) {
+// The pose is recomputed from the joint angles every cycle, so the pose itself cannot drift;
+// what does accumulate in PoseState is the channel state: each encoder's unwrapped count (a
+// running sum of the steps between readings, rollovers included), its rollover count, and the
+// One Euro filters' value and speed (lumbar_*). So: every encoder's zero is put next to its
+// counter's wrap-around (a 12-bit absolute turn, the elbows' 16-bit incremental counter), the
+// motion crosses it back and forth hundreds of times, and the run ends held still at angles
+// away from rest, on the other side of each wrap from the start (an unwrapping error that a
+// return to the start would undo, or a filter bias proportional to the angle, then shows).
+// The end state must be what a fresh PoseState computes from the final reading alone (on the
+// rig's own zero offsets, where that first reading is unambiguous), the filtered angles the
+// analytic final angles, the unwrapped counts the true continuous counts, and the rollover
+// counts the number of wrap-arounds the true counts crossed.
+TEST(Step, LongRunThroughCounterRolloversAndFiltersEndsAtTheFromScratchPose) {
   auto m = builtin_model(0.01);
+  const auto fresh_model = builtin_model(0.01);  // the rig's zero offsets, for the from-scratch pose
+  const double deg = std::numbers::pi / 180.0;
+  std::vector<double> centre(m->channel_count, 0.0), final_angle(m->channel_count, 0.0), modulus(m->channel_count, 0.0);
+  std::size_t encoders = 0;
+  for (std::size_t c = 0; c < m->channel_count; ++c) {
+    auto& cal = m->channels[c];
+    const double per_joint_turn = cal.counts_per_rev * cal.gear_ratio;
+    switch (cal.kind) {
+      case osteon::ChannelKind::absolute:  // the turn wraps 3.25 + c counts above the zero angle
+        modulus[c] = cal.counts_per_rev;
+        cal.zero_offset = cal.counts_per_rev - 3.25 - static_cast<double>(c);
+        final_angle[c] = (15.0 + 0.5 * static_cast<double>(c)) * deg;
+        break;
+      case osteon::ChannelKind::incremental:  // the counter wraps at +60 degrees of the joint
+        modulus[c] = std::ldexp(1.0, static_cast<int>(cal.counter_bits));
+        cal.zero_offset = modulus[c] - per_joint_turn * 60.0 / 360.0;
+        centre[c] = 60.0 * deg;
+        final_angle[c] = 100.0 * deg;
+        break;
+      case osteon::ChannelKind::angle:
+        final_angle[c] = 10.0 * deg;
+        break;
+    }
+    if (cal.kind != osteon::ChannelKind::angle) ++encoders;
+  }
+  ASSERT_GE(encoders, 20u);
+  // The true continuous count of channel c at angle a (what unwrapping must reconstruct).
+  const auto true_count = [&](std::size_t c, double a) {
+    const auto& cal = m->channels[c];
+    return cal.zero_offset + a * cal.gear_ratio / (2.0 * std::numbers::pi) * cal.direction * cal.counts_per_rev;
+  };
   osteon::PoseState st(*m);
   Driver d{*m, {}};
-  std::vector<double> a(m->channel_count, 0.0);
-  for (int cycle = 1; cycle <= kDriftCycles; ++cycle) {
-    const std::int64_t t = static_cast<std::int64_t>(cycle) * 1'000'000;
-    for (std::size_t c = 0; c < m->channel_count; ++c) a[c] = 0.8 * std::sin(cycle * 1e-3 * (1.0 + 0.1 * static_cast<double>(c)));
-    if (cycle > kDriftCycles - 5000) std::fill(a.begin(), a.end(), 0.0);  // back to rest (filters settle)
+  std::vector<double> a(m->channel_count, 0.0), last_count(m->channel_count, 0.0);
+  std::vector<std::uint64_t> crossings(m->channel_count, 0);
+  constexpr int kHold = 5000;  // 5 s still at the end: One Euro at 1 Hz settles to e^-31 of its error
+  std::int64_t t = 0;
+  for (int cycle = 1; cycle <= kLongRunCycles; ++cycle) {
+    t = static_cast<std::int64_t>(cycle) * 1'000'000;
+    for (std::size_t c = 0; c < m->channel_count; ++c)  // starts at centre - 0.8 rad: below every wrap
+      a[c] = cycle > kLongRunCycles - kHold ? final_angle[c]
+                                            : centre[c] - 0.8 * std::cos(cycle * 1e-3 * (1.0 + 0.1 * static_cast<double>(c)));
+    for (std::size_t c = 0; c < m->channel_count; ++c) {
+      if (modulus[c] == 0.0) continue;
+      const double n = true_count(c, a[c]);
+      if (cycle > 1) crossings[c] += static_cast<std::uint64_t>(std::abs(std::floor(n / modulus[c]) - std::floor(last_count[c] / modulus[c])));
+      last_count[c] = n;
+    }
     d.set(a, t);
     osteon::step(*m, st, d.readings, t);
   }
-  expect_pose_is_rest(*m, st, 1e-11);
-  EXPECT_EQ(st.counters.cycles, static_cast<std::uint64_t>(kDriftCycles));
+  EXPECT_EQ(st.counters.cycles, static_cast<std::uint64_t>(kLongRunCycles));
+
+  // From scratch: a fresh state, the final angles read once.
+  osteon::PoseState fresh(*fresh_model);
+  Driver fd{*fresh_model, {}};
+  fd.set(final_angle, t);
+  osteon::step(*fresh_model, fresh, fd.readings, t);
+
+  // Tolerances: a correct run differs from the fresh one only by the rounding of a million
+  // additions to the unwrapped counts and by the filters' residual after the hold (e^-31 of a
+  // radian); measured (native build): 0 counts, 5e-15 rad, pose 6e-15. The bounds (1e-7 counts,
+  // 1e-10 rad and m) leave room for other compilers and FPUs; the faults this catches are a whole
+  // counter or turn (4096 counts and up), a filter bias, or a float-precision accumulation
+  // (about 1e-5 counts and up).
+  constexpr double kCountTol = 1e-7, kAngleTol = 1e-10, kPoseTol = 1e-10;
+  double worst_count = 0, worst_angle = 0, worst_pose = 0;
+  for (std::size_t c = 0; c < m->channel_count; ++c) {
+    const auto& cs = st.channels[c];
+    worst_angle = std::max(worst_angle, std::abs(cs.filtered - final_angle[c]));
+    EXPECT_NEAR(cs.filtered, final_angle[c], kAngleTol) << m->channel_names[c];
+    EXPECT_NEAR(cs.filtered, fresh.channels[c].filtered, kAngleTol) << m->channel_names[c];
+    if (modulus[c] == 0.0) continue;
+    worst_count = std::max(worst_count, std::abs(cs.unwrapped - true_count(c, final_angle[c])));
+    EXPECT_NEAR(cs.unwrapped, true_count(c, final_angle[c]), kCountTol) << m->channel_names[c];
+    EXPECT_EQ(cs.rollovers, crossings[c]) << m->channel_names[c];
+    EXPECT_GT(crossings[c], 100u) << m->channel_names[c] << ": the motion must cross the wrap-around";
+  }
+  for (std::size_t i = 0; i < m->dof_count; ++i) EXPECT_NEAR(st.dof[i], fresh.dof[i], kAngleTol) << "dof " << i;
+  for (std::size_t b = 0; b < m->bone_count; ++b) {
+    const auto& p = st.bones[b];
+    const auto& q = fresh.bones[b];
+    for (int k = 0; k < 3; ++k) {
+      worst_pose = std::max(worst_pose, std::abs(p.position[k] - q.position[k]));
+      EXPECT_NEAR(p.position[k], q.position[k], kPoseTol) << m->bone_names[b];
+    }
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) {
+        worst_pose = std::max(worst_pose, std::abs(p.rotation[i][k] - q.rotation[i][k]));
+        EXPECT_NEAR(p.rotation[i][k], q.rotation[i][k], kPoseTol) << m->bone_names[b];
+      }
+    EXPECT_LT(glm::length(p.angular_velocity), 1e-9) << m->bone_names[b] << ": held still";
+    EXPECT_EQ(p.flags, q.flags) << m->bone_names[b];
+  }
+  // The end pose is away from rest, past the wrap: the right elbow at 100 degrees.
+  const auto& elbow = m->joints[static_cast<std::size_t>(m->joint_of_bone[*m->bone_index("forearm_r")])];
+  EXPECT_NEAR(st.dof[elbow.first_dof], 100.0 * deg, kAngleTol);
+  std::printf("[long run] %d cycles: worst |unwrapped - true| %.2e counts, |filtered - final| %.2e rad, |pose - fresh| %.2e\n",
+              kLongRunCycles, worst_count, worst_angle, worst_pose);
 }
 
 TEST(Step, LimitsClampAndFlag) {
