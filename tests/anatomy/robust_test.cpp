@@ -1,25 +1,78 @@
 // Robust mode against simulated misregistration: 20% of every region's vertices moved by up
-// to 5 cm along each axis. Targets: centres within 1 mm and axes within 1 degree of the clean
-// answer (the plain estimators are off by centimetres and degrees).
+// to 5 cm along each axis. Targets: centres within 1 mm and axes within 1 degree of the
+// generator's analytic truth (the plain estimators are off by centimetres and degrees).
 #include "test_util.hpp"
 
 #include <osteon/anatomy/robust.hpp>
 
 #include <fmt/format.h>
 
+#include <map>
+
 namespace {
+
+// The ground truth: the seed's rules written out by hand per bone, from the generator's
+// analytic region centres (the exact barycentre of each region's vertices, the exact centre of
+// each head's sphere). The same rules as tests/anatomy/frames_test.cpp, which checks the plain
+// estimators against them to 1e-11 on clean meshes; independent of the recipe machinery.
+std::map<std::string, osteon::Frame> analytic_frames(const osteon::GeneratedSkeleton& sk) {
+  auto C = [&](const std::string& n) { return sk.region(n).centre; };
+  auto N = [&](const std::string& n) { return static_cast<double>(sk.anatomy.regions.at(n).size()); };
+  auto pool = [&](const std::string& a, const std::string& b) { return (N(a) * C(a) + N(b) * C(b)) / (N(a) + N(b)); };
+  auto perp = [](glm::dvec3 v, const glm::dvec3& y) { return glm::normalize(v - glm::dot(v, y) * y); };
+  std::map<std::string, osteon::Frame> f;
+  auto yx = [&](const std::string& name, glm::dvec3 c, glm::dvec3 target, glm::dvec3 xraw) {
+    osteon::Frame fr;
+    fr.centre = c;
+    fr.y = glm::normalize(target - c);
+    fr.x = perp(xraw, fr.y);
+    fr.z = glm::cross(fr.x, fr.y);
+    f[name] = fr;
+  };
+  for (const std::string s : {"l", "r"}) {
+    osteon::Frame sh;
+    sh.centre = C("clavicle_sternal_" + s);
+    sh.y = glm::normalize(C("clavicle_acromial_" + s) - sh.centre);
+    sh.z = perp(C("scapula_superior_" + s) - C("scapula_inferior_" + s), sh.y);
+    sh.x = glm::cross(sh.y, sh.z);
+    f["shoulder_" + s] = sh;
+  }
+  const glm::dvec3 chest_c = pool("lumbar_spine", "ribs");
+  yx("hips", C("pelvis"), C("l4_body"), C("ilium_r") - C("ilium_l"));
+  yx("lower_spine", C("l4_body"), chest_c, C("ilium_r") - C("ilium_l"));
+  yx("chest", chest_c, 0.5 * (f["shoulder_l"].centre + f["shoulder_r"].centre), C("ribs_r") - C("ribs_l"));
+  for (const std::string s : {"l", "r"}) {
+    const double sign = s == "l" ? 1.0 : -1.0;  // the right side's X is the opposite direction
+    const auto hm = C("humerus_condyle_medial_" + s), hl = C("humerus_condyle_lateral_" + s);
+    const auto fm = C("femur_condyle_medial_" + s), fl = C("femur_condyle_lateral_" + s);
+    yx("upper_arm_" + s, C("humerus_head_" + s), pool("humerus_condyle_medial_" + s, "humerus_condyle_lateral_" + s),
+       sign * (hm - hl));
+    yx("forearm_" + s, C("ulna_trochlea_" + s), C("ulna_head_" + s), sign * (hl - hm));
+    yx("thigh_" + s, C("femur_head_" + s), pool("femur_condyle_medial_" + s, "femur_condyle_lateral_" + s),
+       sign * (fl - fm));
+    yx("shin_" + s, C("tibia_intercondylar_" + s), C("tibia_malleolus_" + s), sign * (fl - fm));
+  }
+  return f;
+}
 
 struct Errors {
   double centre_mm = 0.0;
   double axis_deg = 0.0;
 };
 
-Errors worst(const std::vector<osteon::BoneFrame>& a, const std::vector<osteon::BoneFrame>& clean) {
+// The worst bone's centre distance and axis angle to the truth; every bone must be there.
+Errors worst(const std::vector<osteon::BoneFrame>& a, const std::map<std::string, osteon::Frame>& truth) {
   Errors e;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    e.centre_mm = std::max(e.centre_mm, 1000.0 * glm::length(a[i].frame.centre - clean[i].frame.centre));
+  EXPECT_EQ(a.size(), truth.size());
+  for (const auto& b : a) {
+    const auto it = truth.find(b.name);
+    if (it == truth.end()) {
+      ADD_FAILURE() << b.name << ": not in the truth";
+      continue;
+    }
+    e.centre_mm = std::max(e.centre_mm, 1000.0 * glm::length(b.frame.centre - it->second.centre));
     for (auto m : {&osteon::Frame::x, &osteon::Frame::y, &osteon::Frame::z})
-      e.axis_deg = std::max(e.axis_deg, osteon::test::angle_deg(a[i].frame.*m, clean[i].frame.*m));
+      e.axis_deg = std::max(e.axis_deg, osteon::test::angle_deg(b.frame.*m, it->second.*m));
   }
   return e;
 }
@@ -30,8 +83,7 @@ TEST_P(RobustMode, MeetsTheTargetsWherePlainEstimatorsFail) {
   Errors plain_worst, robust_worst;
   for (std::uint32_t seed = 1; seed <= 3; ++seed) {
     const auto sk = osteon::generate_skeleton({.target_vertices = 24000, .jitter = 0.01, .seed = seed});
-    auto clean = osteon::compute_frames(sk.anatomy, osteon::builtin_recipe());
-    ASSERT_TRUE(clean);
+    const auto truth = analytic_frames(sk);
     osteon::Anatomy bad = sk.anatomy;
     const std::size_t moved = osteon::simulate_misregistration(
         bad, {.fraction = 0.2, .max_offset = 0.05, .mode = GetParam(), .seed = seed + 100});
@@ -42,7 +94,7 @@ TEST_P(RobustMode, MeetsTheTargetsWherePlainEstimatorsFail) {
     ASSERT_TRUE(plain) << plain.error().message;
     auto robust = osteon::compute_frames(bad, osteon::builtin_recipe(), {.robust = true});
     ASSERT_TRUE(robust) << robust.error().message;
-    const Errors p = worst(*plain, *clean), r = worst(*robust, *clean);
+    const Errors p = worst(*plain, truth), r = worst(*robust, truth);
     plain_worst.centre_mm = std::max(plain_worst.centre_mm, p.centre_mm);
     plain_worst.axis_deg = std::max(plain_worst.axis_deg, p.axis_deg);
     robust_worst.centre_mm = std::max(robust_worst.centre_mm, r.centre_mm);
@@ -65,6 +117,13 @@ TEST_P(RobustMode, MeetsTheTargetsWherePlainEstimatorsFail) {
              "{:.3f} mm, axis {:.3f} deg\n",
              GetParam() == osteon::MisregistrationMode::biased ? "biased" : "scatter", plain_worst.centre_mm,
              plain_worst.axis_deg, robust_worst.centre_mm, robust_worst.axis_deg);
+  // Tolerances: 1 mm and 1 degree are the targets robust mode is specified to (README, "Robust
+  // mode"), against the truth itself, not against another estimate. Nothing else eats into
+  // them: on this mesh the plain estimators on the clean mesh agree with the truth to 1e-11
+  // (frames_test.cpp: exact barycentres, exact sphere caps), so all of the error is the
+  // misregistration's and the repair's; measured worst 0.25 mm and 0.16 degrees (README table),
+  // a 4x / 6x margin for other seeds, compilers and FPUs. The plain figures below are the
+  // converse: truly fooled by more than 10 mm and 3 degrees.
   EXPECT_LT(robust_worst.centre_mm, 1.0);
   EXPECT_LT(robust_worst.axis_deg, 1.0);
   if (GetParam() == osteon::MisregistrationMode::biased) {
@@ -90,6 +149,12 @@ TEST(Robust, CleanMeshIsLeftAlone) {
   ASSERT_TRUE(plain && robust);
   for (std::size_t i = 0; i < plain->size(); ++i)
     osteon::test::expect_near_vec((*robust)[i].frame.centre, (*plain)[i].frame.centre, 1e-9, (*plain)[i].name);
+  // And robust mode gives the truth: nothing is flagged, so the barycentres are exact and the
+  // robust sphere fit of an exact cap is the sphere. Centres at 1e-9 m as above; axes at 1e-4
+  // degrees, well above the 1e-6 degrees that acos resolves near 0.
+  const Errors e = worst(*robust, analytic_frames(sk));
+  EXPECT_LT(e.centre_mm, 1e-6);
+  EXPECT_LT(e.axis_deg, 1e-4);
 }
 
 TEST(Robust, PointCloudWithoutConnectivityIsReportedAsSuch) {
