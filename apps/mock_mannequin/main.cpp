@@ -92,7 +92,7 @@ struct Plan {
 };
 
 Result<Plan> load_plan(const std::string& config) {
-  auto m = bridge::load_mannequin(config, false);
+  auto m = load_mannequin(config, false);
   if (!m) return std::unexpected(m.error());
   Plan p;
   p.model = std::move(m->model);
@@ -112,7 +112,7 @@ Result<Plan> load_plan(const std::string& config) {
       if (const toml::array* j = t["joints"].as_array()) {
         for (const auto& e : *j) tp.channels.push_back(static_cast<std::uint16_t>(*p.model->channel_index(*e.value<std::string>())));
       } else {
-        for (std::size_t i = 0; i < std::min<std::size_t>(p.model->channel_count, fw::kRefMaxJoints); ++i)
+        for (std::size_t i = 0; i < std::min<std::size_t>(p.model->channel_count, kRefMaxJoints); ++i)
           tp.channels.push_back(static_cast<std::uint16_t>(i));
       }
     };
@@ -143,13 +143,13 @@ Result<Plan> load_plan(const std::string& config) {
 }
 
 // The mannequin of one transport: its channels' held poses as keyframes.
-std::unique_ptr<mocks::MockMannequin> make_mannequin(const Plan& p, const TransportPlan& tp) {
-  std::vector<mocks::JointScript> js;
-  std::vector<mocks::EncoderModel> enc;
+std::unique_ptr<MockMannequin> make_mannequin(const Plan& p, const TransportPlan& tp) {
+  std::vector<JointScript> js;
+  std::vector<EncoderModel> enc;
   for (std::uint16_t ch : tp.channels) {
     const auto& cal = p.model->channels[ch];
     const bool inc = cal.kind == ChannelKind::incremental;
-    mocks::JointScript s;
+    JointScript s;
     for (int k = 0; k < kSegments; ++k) {  // held, then a ramp of kRampS to the next
       const double a = segment_angle(k, ch, inc);
       s.keys.emplace_back(k == 0 ? 0.0 : k * kHoldS + kRampS, a);
@@ -158,7 +158,7 @@ std::unique_ptr<mocks::MockMannequin> make_mannequin(const Plan& p, const Transp
     js.push_back(std::move(s));
     enc.push_back({cal.counts_per_rev, cal.zero_offset, cal.direction});
   }
-  auto m = std::make_unique<mocks::MockMannequin>(mocks::Motion(std::move(js)), std::move(enc));
+  auto m = std::make_unique<MockMannequin>(Motion(std::move(js)), std::move(enc));
   if (tp.kind == "gpio")
     for (std::size_t j = 0; j < tp.encoders.size(); ++j)
       m->add_quadrature(j, tp.encoders[j].a, p.model->channels[tp.channels[j]].counts_per_rev);
@@ -183,10 +183,10 @@ int drive(const Args& a) {
   }
   struct Live {
     const TransportPlan* tp;
-    std::unique_ptr<mocks::MockMannequin> m;
+    std::unique_ptr<MockMannequin> m;
     std::unique_ptr<SocketCanTransport> can;
-    std::unique_ptr<mocks::UhidDevice> uhid;
-    std::unique_ptr<mocks::GpioSimChip> chip;
+    std::unique_ptr<UhidDevice> uhid;
+    std::unique_ptr<GpioSimChip> chip;
     std::unique_ptr<MockGpioLines> lines;  // the mannequin's view; its edges are applied to chip
     std::uint64_t sent = 0, refused = 0, edges = 0, glitches = 0;
     std::vector<std::uint64_t> index_pulses;  // per encoder
@@ -206,10 +206,10 @@ int drive(const Args& a) {
       }
       l.can = std::move(*t);
     } else if (tp.kind == "hid") {
-      mocks::UhidDevice::Options o;
+      UhidDevice::Options o;
       o.vendor = tp.vendor;
       o.product = tp.product;
-      auto d = mocks::UhidDevice::open(o);
+      auto d = UhidDevice::open(o);
       if (!d) {
         fmt::print(stderr, "mock: {}\n", d.error().message);
         return 1;
@@ -218,7 +218,7 @@ int drive(const Args& a) {
     } else {
       unsigned n = 0;
       for (const auto& e : tp.encoders) n = std::max<unsigned>(n, std::max({e.a, e.b, e.z}) + 1u);
-      auto c = mocks::GpioSimChip::create("osteon-hil", n);
+      auto c = GpioSimChip::create("osteon-hil", n);
       if (!c) {
         fmt::print(stderr, "mock: {}\n", c.error().message);
         return 1;

@@ -115,32 +115,37 @@ int run_frames(const FramesArgs& a) {
 }
 
 // Keeps every replayed cycle's pose as a PoseRecord (for the glTF animation; not real-time).
-struct CollectPoses final : osteon::bridge::PoseSink {
+struct CollectPoses final : osteon::PoseSink {
   std::vector<osteon::PoseRecord> records;
   std::int64_t t0 = 0;
-  void publish(const osteon::SkeletonModel& model, const osteon::PoseState& st, std::int64_t t_ns) noexcept override {
-    if (records.empty()) t0 = t_ns;
+  const std::vector<std::string>* names = nullptr;
+  void publish(const osteon::CycleSnapshot& s) noexcept override {
+    if (records.empty()) t0 = s.t_ns;
     osteon::PoseRecord r;
     r.seq = static_cast<std::int64_t>(records.size());
-    r.t = static_cast<double>(t_ns - t0) * 1e-9;
-    for (std::size_t b = 0; b < model.bone_count; ++b)
-      r.bones.push_back({model.bone_names[b], st.bones[b].position, st.bones[b].orientation});
-    records.push_back(std::move(r));
+    r.t = static_cast<double>(s.t_ns - t0) * 1e-9;
+    for (std::size_t b = 0; b < s.bone_count; ++b) {
+      const auto& p = s.bones[b].position;
+      const auto& q = s.bones[b].orientation;
+      r.bones.push_back({(*names)[b], glm::dvec3(p[0], p[1], p[2]), glm::dquat(q[0], q[1], q[2], q[3])});
+    }
+    records.push_back(std::move(r));  // (not real-time: the export's replay)
   }
 };
 
 // The poses of a recording replayed through a config, as fast as possible.
 osteon::Result<std::vector<osteon::PoseRecord>> replay_poses(const std::string& dir, const std::string& config) {
-  auto replay = osteon::bridge::Replay::open(dir);
+  auto replay = osteon::Replay::open(dir);
   if (!replay) return std::unexpected(replay.error());
-  auto factory = osteon::bridge::replay_transports(**replay);
-  auto m = osteon::bridge::load_mannequin(config, *factory);
+  auto factory = osteon::replay_transports(**replay);
+  auto m = osteon::load_mannequin(config, *factory);
   if (!m) return std::unexpected(m.error());
   auto state = std::make_unique<osteon::PoseState>(*m->model);
   CollectPoses collect;
-  osteon::bridge::PoseSink* sinks[] = {&collect};
+  collect.names = &m->model->bone_names;
+  osteon::PoseSink* sinks[] = {&collect};
   std::atomic<bool> never{false};
-  auto n = osteon::bridge::run_replay(*m, **replay, *state, sinks, {.speed = 0.0}, never);
+  auto n = osteon::run_replay(*m, **replay, *state, sinks, {.speed = 0.0}, never);
   if (!n) return std::unexpected(n.error());
   return std::move(collect.records);
 }
@@ -213,22 +218,22 @@ struct RunArgs {
   double seconds = 0.0;
   bool quiet = false;
   std::string stats;  // --stats FILE: counters and link events as JSON at exit
-  osteon::bridge::OutputFlags outputs;
+  osteon::OutputFlags outputs;
   std::string record;          // --record DIR
   double record_max_mb = 1024;  // --record-max-mb
   std::string config_path;     // for the recording's meta
 };
 
-void print_rt_log(osteon::bridge::RtLog& log, bool tty) {
-  log.drain([&](const osteon::bridge::RtLogMessage& msg) {
+void print_rt_log(osteon::RtLog& log, bool tty) {
+  log.drain([&](const osteon::RtLogMessage& msg) {
     fmt::print(stderr, "{}osteon: [{:.3f}] {}\n", tty ? "\r\33[K" : "", static_cast<double>(msg.t_ns) * 1e-9, msg.view());
   });
 }
 
 // The pipeline runs the loop on its own thread; this thread shows the status (from the cycle's
 // snapshot), handles signals, and prints the summary with the wake-up latency histogram.
-int run_mannequin(std::unique_ptr<osteon::bridge::Pipeline> p, const RunArgs& a) {
-  osteon::bridge::Mannequin& m = p->mannequin();
+int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
+  osteon::Mannequin& m = p->mannequin();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGHUP, on_signal);
@@ -241,7 +246,7 @@ int run_mannequin(std::unique_ptr<osteon::bridge::Pipeline> p, const RunArgs& a)
   for (const auto& o : p->outputs()->outputs())
     fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
   if (!a.record.empty()) {
-    osteon::bridge::RecorderOptions ro;
+    osteon::RecorderOptions ro;
     ro.dir = a.record;
     ro.max_bytes = static_cast<std::uint64_t>(a.record_max_mb * 1024 * 1024);
     ro.config = a.config_path;
@@ -253,7 +258,7 @@ int run_mannequin(std::unique_ptr<osteon::bridge::Pipeline> p, const RunArgs& a)
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::uint64_t last_cycles = 0;
   auto last = std::chrono::steady_clock::now();
-  auto snap = std::make_unique<osteon::bridge::CycleSnapshot>();
+  auto snap = std::make_unique<osteon::CycleSnapshot>();
   while (p->running()) {
     if (g_stop.load()) p->stop();
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -318,18 +323,18 @@ int run_mannequin(std::unique_ptr<osteon::bridge::Pipeline> p, const RunArgs& a)
 }
 
 int run_replay_cmd(const std::string& dir, const std::string& config, double speed, const RunArgs& a) {
-  auto replay = osteon::bridge::Replay::open(dir);
+  auto replay = osteon::Replay::open(dir);
   if (!replay) return report(replay.error());
-  auto factory = osteon::bridge::replay_transports(**replay);
-  auto m = osteon::bridge::load_mannequin(config, *factory);
+  auto factory = osteon::replay_transports(**replay);
+  auto m = osteon::load_mannequin(config, *factory);
   if (!m) return report(m.error());
   auto state = std::make_unique<osteon::PoseState>(*m->model);
-  auto sink = osteon::bridge::OutputsSink::create(a.outputs, *m->model);
+  auto sink = osteon::OutputsSink::create(a.outputs, *m->model);
   if (!sink) return report(sink.error());
-  osteon::bridge::PoseSink* sinks[] = {sink->get()};
+  osteon::PoseSink* sinks[] = {sink->get()};
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  auto n = osteon::bridge::run_replay(*m, **replay, *state, sinks, {.speed = speed}, g_stop);
+  auto n = osteon::run_replay(*m, **replay, *state, sinks, {.speed = speed}, g_stop);
   (*sink)->stop();
   if (!n) return report(n.error());
   if (!a.quiet) {
@@ -417,7 +422,7 @@ int main(int argc, char** argv) {
   replay->add_flag("--as-fast-as-possible", replay_afap, "do not pace the cycles")->excludes(speed_opt);
   replay->add_flag("-q,--quiet", ra.quiet, "no summary");
   add_output_flags(replay);
-  osteon::bridge::BenchOptions bo;
+  osteon::BenchOptions bo;
   bool bench_json = false;
   std::string bench_svg;
   auto* bench = app.add_subcommand("bench", "osteon's loop wake-up latency against a bare clock_nanosleep loop, same run");
@@ -448,33 +453,33 @@ int main(int argc, char** argv) {
       }
     }
     // kind = "mock" transports (the demo's) are the mock mannequin; the others the real drivers.
-    osteon::mocks::MockMannequinTransports transports;
+    osteon::MockMannequinTransports transports;
     if (*demo) {
-      auto p = osteon::bridge::Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &transports);
+      auto p = osteon::Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &transports);
       if (!p) return report(p.error());
       ra.config_path = "<built-in demo> (examples/demo-mannequin.toml)";
       return run_mannequin(std::move(*p), ra);
     }
     if (*run) {
-      auto p = osteon::bridge::Pipeline::load(config, &transports);
+      auto p = osteon::Pipeline::load(config, &transports);
       if (!p) return report(p.error());
       ra.config_path = std::filesystem::absolute(config).string();
       return run_mannequin(std::move(*p), ra);
     }
     if (*bench) {
-      auto m = osteon::bridge::parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &transports);
+      auto m = osteon::parse_mannequin(osteon::demo_config_text(), "<built-in demo>", ".", true, &transports);
       if (!m) return report(m.error());
       std::signal(SIGINT, on_signal);
       std::signal(SIGTERM, on_signal);
       fmt::print(stderr, "osteon bench: {:.0f} s of each loop at {:.0f} Hz (the built-in demo mannequin)...\n", bo.seconds, bo.rate_hz);
-      auto r = osteon::bridge::run_bench(*m, {}, bo, g_stop);
+      auto r = osteon::run_bench(*m, {}, bo, g_stop);
       if (bench_json)
-        fmt::print("{}", osteon::bridge::bench_json(r));
+        fmt::print("{}", osteon::bench_json(r));
       else
-        fmt::print("{}", osteon::bridge::bench_text(r));
+        fmt::print("{}", osteon::bench_text(r));
       if (!bench_svg.empty()) {
         std::ofstream out(bench_svg, std::ios::binary);
-        out << osteon::bridge::bench_svg(r);
+        out << osteon::bench_svg(r);
         if (!out) {
           fmt::print(stderr, "osteon: {}: cannot write\n", bench_svg);
           return kBadInput;
@@ -485,27 +490,27 @@ int main(int argc, char** argv) {
     }
     if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
     if (*check) {
-      auto m = osteon::bridge::load_mannequin(config, false);
+      auto m = osteon::load_mannequin(config, false);
       if (!m) return report(m.error());
       fmt::print("{}: ok: {} bones, {} channels, {} joints\n", config, m->model->bone_count, m->model->channel_count,
                  m->model->joint_count);
       return 0;
     }
     if (*calibrate) {
-      auto m = osteon::bridge::load_mannequin(config, transports);
+      auto m = osteon::load_mannequin(config, transports);
       if (!m) return report(m.error());
       if (m->calibration_file.empty()) {
         fmt::print(stderr, "osteon: {}: no [calibration] file to write\n", config);
         return kBadInput;
       }
       auto state = std::make_unique<osteon::PoseState>(*m->model);
-      osteon::bridge::LoopStats stats;
-      osteon::bridge::LoopOptions lo = m->loop;
+      osteon::LoopStats stats;
+      osteon::LoopOptions lo = m->loop;
       lo.priority = 0;
       lo.lock_memory = false;
-      osteon::bridge::run_loop(*m, *state, lo, {}, stats, g_stop,
+      osteon::run_loop(*m, *state, lo, {}, stats, g_stop,
                                static_cast<std::uint64_t>(std::llround(settle * m->loop.rate_hz)));
-      auto n = osteon::bridge::capture_zero(*m, *state, m->calibration_file);
+      auto n = osteon::capture_zero(*m, *state, m->calibration_file);
       if (!n) return report(n.error());
       fmt::print(stderr, "osteon: {}: zero of {} channels written\n", m->calibration_file.string(), *n);
       return 0;

@@ -13,7 +13,7 @@
 #include <cstring>
 #include <thread>
 
-namespace osteon::bridge {
+namespace osteon {
 
 namespace {
 std::int64_t mono_ns() noexcept { return monotonic_ns(); }
@@ -213,4 +213,4 @@ std::string bench_svg(const BenchResult& r) {
   return s;
 }
 
-}  // namespace osteon::bridge
+}  // namespace osteon

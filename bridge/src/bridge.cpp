@@ -22,7 +22,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-namespace osteon::bridge {
+namespace osteon {
 
 std::string_view link_state_name(LinkState s) noexcept {
   switch (s) {
@@ -42,7 +42,7 @@ std::string link_json(const LinkCounters& c) {
   return fmt::format("\"received\": {}, \"dropped\": {}, \"errors\": {}, \"reconnects\": {}", c.received, c.dropped,
                      c.errors, c.reconnects);
 }
-std::string integrity_json(const fw::IntegrityCounters& c) {
+std::string integrity_json(const IntegrityCounters& c) {
   return fmt::format("\"accepted\": {}, \"repeated\": {}, \"skipped\": {}, \"corrupted\": {}", c.accepted, c.repeated,
                      c.skipped, c.corrupted);
 }
@@ -61,7 +61,7 @@ std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* r
 
 class CanSource final : public Source {
  public:
-  CanSource(std::string what, std::unique_ptr<CanTransport> t, fw::CanDecoder d, std::string interface)
+  CanSource(std::string what, std::unique_ptr<CanTransport> t, CanDecoder d, std::string interface)
       : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), interface_(std::move(interface)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
@@ -84,7 +84,7 @@ class CanSource final : public Source {
  private:
   std::string what_;
   std::unique_ptr<CanTransport> t_;
-  fw::CanDecoder d_;
+  CanDecoder d_;
   std::string interface_;
   std::array<CanFrame, 64> frames_{};
 };
@@ -92,7 +92,7 @@ class CanSource final : public Source {
 class HidSource final : public Source {
  public:
   // remap: the reference map's joint k -> remap[k] (empty: the map's channels as they are).
-  HidSource(std::string what, std::unique_ptr<HidTransport> t, fw::HidDecoder d, std::vector<std::uint16_t> remap)
+  HidSource(std::string what, std::unique_ptr<HidTransport> t, HidDecoder d, std::vector<std::uint16_t> remap)
       : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), remap_(std::move(remap)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
@@ -130,14 +130,14 @@ class HidSource final : public Source {
  private:
   std::string what_;
   std::unique_ptr<HidTransport> t_;
-  fw::HidDecoder d_;
+  HidDecoder d_;
   std::vector<std::uint16_t> remap_;
   std::array<HidReport, 32> reports_{};
 };
 
 class GpioSource final : public Source {
  public:
-  GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<fw::QuadratureDecoder> q)
+  GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<QuadratureDecoder> q)
       : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     t_->advance(now);
@@ -169,13 +169,13 @@ class GpioSource final : public Source {
  private:
   std::string what_;
   std::unique_ptr<GpioTransport> t_;
-  std::vector<fw::QuadratureDecoder> q_;
+  std::vector<QuadratureDecoder> q_;
   std::array<GpioEdge, 1024> edges_{};
 };
 
 class Cia406Source final : public Source {
  public:
-  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<fw::Cia406Config> nodes, std::string interface)
+  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<Cia406Config> nodes, std::string interface)
       : what_(std::move(what)), t_(std::move(t)), interface_(std::move(interface)) {
     for (const auto& n : nodes) d_.emplace_back(n);
   }
@@ -187,11 +187,11 @@ class Cia406Source final : public Source {
     const std::size_t k = receive_can(*t_, frames_, recorder_, index_, now);
     for (std::size_t i = 0; i < k; ++i) {
       for (auto& d : d_) {
-        const fw::NmtState before = d.nmt_state();
+        const NmtState before = d.nmt_state();
         n += d.decode(frames_[i], out.subspan(n));
-        const fw::NmtState after = d.nmt_state();
-        if (after != before && (after == fw::NmtState::bootup || after == fw::NmtState::pre_operational))
-          (void)t_->send(fw::nmt_start_frame(d.config().node_id, now));  // a node (re)booted
+        const NmtState after = d.nmt_state();
+        if (after != before && (after == NmtState::bootup || after == NmtState::pre_operational))
+          (void)t_->send(nmt_start_frame(d.config().node_id, now));  // a node (re)booted
       }
     }
     return n;
@@ -203,12 +203,12 @@ class Cia406Source final : public Source {
 
  private:
   void start_all(std::int64_t now) noexcept {
-    for (const auto& d : d_) (void)t_->send(fw::nmt_start_frame(d.config().node_id, now));
+    for (const auto& d : d_) (void)t_->send(nmt_start_frame(d.config().node_id, now));
   }
   std::string what_;
   std::unique_ptr<CanTransport> t_;
   std::string interface_;
-  std::vector<fw::Cia406Decoder> d_;
+  std::vector<Cia406Decoder> d_;
   LinkState was_ = LinkState::closed;
   std::array<CanFrame, 64> frames_{};
 };
@@ -305,15 +305,15 @@ Result<std::vector<std::uint16_t>> joint_channels(const toml::table& t, const Sk
       out.push_back(static_cast<std::uint16_t>(*ci));
     }
   } else {
-    for (std::size_t i = 0; i < std::min<std::size_t>(m.channel_count, fw::kRefMaxJoints); ++i) out.push_back(static_cast<std::uint16_t>(i));
+    for (std::size_t i = 0; i < std::min<std::size_t>(m.channel_count, kRefMaxJoints); ++i) out.push_back(static_cast<std::uint16_t>(i));
   }
-  if (out.size() > fw::kRefMaxJoints) return c.err(t.get("joints"), fmt::format("{}.joints", key), "the reference protocol carries at most 32 joints");
+  if (out.size() > kRefMaxJoints) return c.err(t.get("joints"), fmt::format("{}.joints", key), "the reference protocol carries at most 32 joints");
   return out;
 }
 
 // Reference protocol decoder config for joints mapped to arbitrary channels.
-fw::CanDecoderConfig reference_config(const std::vector<std::uint16_t>& channels, bool fd) {
-  fw::CanDecoderConfig cfg = fw::reference_can_config(channels.size(), 0, fd);
+CanDecoderConfig reference_config(const std::vector<std::uint16_t>& channels, bool fd) {
+  CanDecoderConfig cfg = reference_can_config(channels.size(), 0, fd);
   for (auto& b : cfg.bindings) b.channel = channels[b.channel];
   return cfg;
 }
@@ -326,7 +326,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
   const bool fd = t["fd"].value_or(false);
   if (*kind == "mock" || *kind == "can") {
     const std::string protocol = t["protocol"].value_or(std::string("reference"));
-    fw::CanDecoderConfig cfg;
+    CanDecoderConfig cfg;
     std::string dbc_text;
     std::string dbc_name = "<reference dbc>";
     std::vector<std::uint16_t> channels;
@@ -356,9 +356,9 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     } else {
       return c.err(t.get("protocol"), key + ".protocol", "must be \"reference\" or \"dbc\"");
     }
-    auto dbc = fw::parse_dbc(dbc_text, dbc_name);
+    auto dbc = parse_dbc(dbc_text, dbc_name);
     if (!dbc) return std::unexpected(dbc.error());
-    auto dec = fw::CanDecoder::create(*dbc, cfg);
+    auto dec = CanDecoder::create(*dbc, cfg);
     if (!dec) return std::unexpected(dec.error());
     if (*kind == "mock") {
       if (protocol != "reference") return c.err(&t, key + ".protocol", "the mock mannequin speaks the reference protocol");
@@ -402,7 +402,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       map_name = c.path(*f).string();
       if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read HID report map", map_name));
     }
-    auto map = fw::parse_hid_map(map_text, map_name);
+    auto map = parse_hid_map(map_text, map_name);
     if (!map) return std::unexpected(map.error());
     std::vector<std::uint16_t> remap;
     if (t.get("joints") != nullptr) {
@@ -432,7 +432,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     auto tr = tf.hid(index, ho);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? *t["device"].value<std::string>() : ho.path),
-                                                                std::move(*tr), fw::HidDecoder(std::move(*map)), std::move(remap)));
+                                                                std::move(*tr), HidDecoder(std::move(*map)), std::move(remap)));
   }
   if (*kind == "cia406") {
     const auto iface = t["interface"].value<std::string>();
@@ -440,7 +440,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     const toml::array* nodes = t["nodes"].as_array();
     if (nodes == nullptr || nodes->empty())
       return c.err(&t, key + ".nodes", "missing: [{ node = 5, channel = \"knee_l\" }]");
-    std::vector<fw::Cia406Config> cfgs;
+    std::vector<Cia406Config> cfgs;
     for (const auto& e : *nodes) {
       const toml::table* et = e.as_table();
       const auto ch = et ? (*et)["channel"].value<std::string>() : std::nullopt;
@@ -448,7 +448,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       if (!ci) return c.err(&e, key + ".nodes.channel", "must name a channel of the rig");
       const int node = (*et)["node"].value_or(0);
       if (node < 1 || node > 127) return c.err(&e, key + ".nodes.node", "must be a CANopen node id 1..127");
-      fw::Cia406Config cc;
+      Cia406Config cc;
       cc.node_id = static_cast<std::uint8_t>(node);
       cc.channel = static_cast<std::uint16_t>(*ci);
       cc.position_bytes = static_cast<std::uint8_t>((*et)["position_bytes"].value_or(4));
@@ -472,13 +472,13 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       return c.err(&t, key + ".encoders", "missing: [{ channel = \"...\", a = 0, b = 1, z = 2 }]");
     GpioOptions go;
     go.chip = *chip;
-    std::vector<fw::QuadratureDecoder> decoders;
+    std::vector<QuadratureDecoder> decoders;
     for (const auto& e : *enc) {
       const toml::table* et = e.as_table();
       const auto ch = et ? (*et)["channel"].value<std::string>() : std::nullopt;
       const auto ci = ch ? m.channel_index(*ch) : std::nullopt;
       if (!ci) return c.err(&e, key + ".encoders.channel", "must name a channel of the rig");
-      fw::QuadratureConfig qc;
+      QuadratureConfig qc;
       qc.channel = static_cast<std::uint16_t>(*ci);
       auto line = [&](const char* k, int def) -> int {
         const int off = (*et)[k].value_or(def);
@@ -594,7 +594,7 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
 std::unique_ptr<TransportFactory> replay_transports(Replay& replay) { return std::make_unique<ReplayTransports>(replay); }
 
 std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                           std::vector<fw::Cia406Config> nodes, std::string interface) {
+                                           std::vector<Cia406Config> nodes, std::string interface) {
   return std::make_unique<Cia406Source>(std::move(what), std::move(link), std::move(nodes), std::move(interface));
 }
 
@@ -722,8 +722,7 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
   }
   if (recorder != nullptr) recorder->end_cycle(wake);
   const StepStatus status = step(model, st, std::span<const Reading>(buf.data(), n), wake);
-  for (auto* sink : sinks) sink->publish(model, st, wake);
-  // The snapshot: filled once, handed to every reader (lock-free, never waits).
+  // The snapshot: filled once, handed to every sink and every reader (lock-free, never waits).
   ++snap.seq;
   snap.status = static_cast<std::uint8_t>(status);
   fill_snapshot(model, st, wake, snap);
@@ -746,6 +745,7 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
     snap.loop.cycles = snap.seq;
     snap.loop.readings += n;
   }
+  for (auto* sink : sinks) sink->publish(snap);
   for (auto& r : m.snapshot_readers) {
     r->back() = snap;
     r->publish();
@@ -882,4 +882,4 @@ Result<std::uint64_t> run_replay(Mannequin& m, Replay& replay, PoseState& st, st
   return cycles;
 }
 
-}  // namespace osteon::bridge
+}  // namespace osteon

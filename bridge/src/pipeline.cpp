@@ -7,7 +7,7 @@
 #include <chrono>
 #include <exception>
 
-namespace osteon::bridge {
+namespace osteon {
 
 namespace {
 // No exception crosses the API: whatever escapes (allocation failure, a library's throw)
@@ -166,10 +166,10 @@ bool Pipeline::latest(CycleSnapshot& out) noexcept {
   return true;
 }
 
-std::string Pipeline::stats_json() const { return bridge::stats_json(m_, stats_, link_events_); }
+std::string Pipeline::stats_json() const { return osteon::stats_json(m_, stats_, link_events_); }
 
 Result<void> Pipeline::reload_calibration() noexcept {
-  return guarded("reload_calibration", [&]() -> Result<void> { return bridge::reload_calibration(m_); });
+  return guarded("reload_calibration", [&]() -> Result<void> { return osteon::reload_calibration(m_); });
 }
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -13,7 +13,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-namespace osteon::bridge {
+namespace osteon {
 
 std::string_view to_string(StreamKind k) noexcept {
   switch (k) {
@@ -585,4 +585,4 @@ std::unique_ptr<CanTransport> Replay::can_transport(std::size_t t) { return std:
 std::unique_ptr<HidTransport> Replay::hid_transport(std::size_t t) { return std::make_unique<ReplayHid>(*this, t); }
 std::unique_ptr<GpioTransport> Replay::gpio_transport(std::size_t t) { return std::make_unique<ReplayGpio>(*this, t); }
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -2,7 +2,7 @@
 //
 // A simulator's process embedding osteon: loads the built-in demo mannequin (the generic
 // skeleton driven by the in-process mock mannequin, from osteon::hil_mocks' transport factory)
-// into an osteon::bridge::Pipeline, runs N cycles and writes osteon's pose lines to FILE (or
+// into an osteon::Pipeline, runs N cycles and writes osteon's pose lines to FILE (or
 // stdout). By default the host drives the cycles from its own loop, one call per simulated
 // millisecond; --own-thread lets the pipeline run its real-time loop thread instead while this
 // thread reads the latest cycle snapshot. Exit status: 0 ok, 2 bad usage or input, 1 failure.
@@ -41,22 +41,22 @@ int main(int argc, char** argv) {
     return 2;
   }
   // The demo mannequin's transports: kind = "mock" -> the mock mannequin in process.
-  osteon::mocks::MockMannequinTransports transports;
-  auto pipeline = osteon::bridge::Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &transports);
+  osteon::MockMannequinTransports transports;
+  auto pipeline = osteon::Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &transports);
   if (!pipeline) {
     std::fprintf(stderr, "osteon-embed-example: %s\n", pipeline.error().message.c_str());
     return 2;
   }
   auto& p = **pipeline;
-  osteon::bridge::OutputFlags outputs;
+  osteon::OutputFlags outputs;
   outputs.poses = poses;
   if (auto ok = p.add_outputs(outputs); !ok) {
     std::fprintf(stderr, "osteon-embed-example: %s\n", ok.error().message.c_str());
     return 2;
   }
-  auto snapshot = std::make_unique<osteon::bridge::CycleSnapshot>();
+  auto snapshot = std::make_unique<osteon::CycleSnapshot>();
   if (own_thread) {
-    osteon::bridge::LoopOptions lo = p.mannequin().loop;
+    osteon::LoopOptions lo = p.mannequin().loop;
     lo.priority = 0;  // a host's thread: no SCHED_FIFO asked for here
     lo.lock_memory = false;
     if (auto ok = p.start(lo, static_cast<std::uint64_t>(cycles)); !ok) {
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "osteon-embed-example: cycle %llu\n", static_cast<unsigned long long>(snapshot->seq));
   } else {
     const std::int64_t t0 = 1'000'000'000;  // the host's clock: simulated, 1 kHz
-    for (long k = 0; k < cycles; ++k) p.cycle(t0 + k * 1'000'000);
+    for (std::int64_t k = 0; k < cycles; ++k) p.cycle(t0 + k * 1'000'000);
   }
   p.stop();  // the pose-lines output writes what is queued
   if (!p.latest(*snapshot)) {

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace osteon::fw {
+namespace osteon {
 namespace {
 
 struct Found {
@@ -140,4 +140,4 @@ std::size_t CanDecoder::decode(const CanFrame& frame, std::span<Reading> out) no
   return n;
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

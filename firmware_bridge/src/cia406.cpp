@@ -1,6 +1,6 @@
 #include <osteon/firmware_bridge/cia406.hpp>
 
-namespace osteon::fw {
+namespace osteon {
 
 CanFrame nmt_command_frame(std::uint8_t command, std::uint8_t node, std::int64_t t_ns) noexcept {
   CanFrame f;
@@ -64,4 +64,4 @@ std::size_t Cia406Decoder::decode(const CanFrame& frame, std::span<Reading> out)
   return 1;
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -11,7 +11,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace osteon::fw {
+namespace osteon {
 
 std::optional<BitField> make_bit_field(std::uint32_t start, std::uint32_t length, bool motorola,
                                        bool is_signed) noexcept {
@@ -426,4 +426,4 @@ Result<Dbc> load_dbc(const std::filesystem::path& path) {
   return parse_dbc(ss.str(), path.string());
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

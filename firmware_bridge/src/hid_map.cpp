@@ -9,7 +9,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
-namespace osteon::fw {
+namespace osteon {
 namespace {
 
 struct Where {
@@ -271,4 +271,4 @@ std::size_t HidDecoder::decode(const HidReport& report, std::span<Reading> out) 
   return n;
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace osteon::fw {
+namespace osteon {
 
 QuadratureDecoder::QuadratureDecoder(const QuadratureConfig& config, bool a, bool b) noexcept
     : cfg_(config), state_(static_cast<std::uint8_t>((b ? 2 : 0) | (a ? 1 : 0))) {
@@ -120,4 +120,4 @@ std::size_t QuadratureDecoder::readings(std::span<Reading> out, std::int64_t now
   return n;
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

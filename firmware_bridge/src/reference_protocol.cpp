@@ -5,7 +5,7 @@
 
 #include <array>
 
-namespace osteon::fw {
+namespace osteon {
 namespace {
 
 constexpr BitField field(std::uint16_t start, std::uint8_t length) noexcept {
@@ -129,4 +129,4 @@ CanDecoderConfig reference_can_config(std::size_t joints, std::uint16_t first_ch
   return c;
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -1,21 +1,21 @@
 #include <osteon/hil_mocks/cia406_node.hpp>
 
-namespace osteon::mocks {
+namespace osteon {
 
 bool MockCia406Node::receive(const CanFrame& frame) noexcept {
   if (!booted_ || frame.id != 0x000 || frame.len < 2) return false;  // not on the bus before boot-up
   const std::uint8_t node = frame.data[1];
   if (node != 0 && node != cfg_.node_id) return false;
   switch (frame.data[0]) {
-    case fw::kNmtStart:
-      if (state_ != fw::NmtState::operational) next_pdo_ns_ = frame.t_ns;  // first PDO at once
-      state_ = fw::NmtState::operational;
+    case kNmtStart:
+      if (state_ != NmtState::operational) next_pdo_ns_ = frame.t_ns;  // first PDO at once
+      state_ = NmtState::operational;
       return true;
-    case fw::kNmtStop: state_ = fw::NmtState::stopped; return true;
-    case fw::kNmtEnterPreOperational: state_ = fw::NmtState::pre_operational; return true;
-    case fw::kNmtResetNode:
-    case fw::kNmtResetCommunication:
-      state_ = fw::NmtState::bootup;
+    case kNmtStop: state_ = NmtState::stopped; return true;
+    case kNmtEnterPreOperational: state_ = NmtState::pre_operational; return true;
+    case kNmtResetNode:
+    case kNmtResetCommunication:
+      state_ = NmtState::bootup;
       booted_ = false;
       return true;
     default: return false;
@@ -36,24 +36,24 @@ std::size_t MockCia406Node::poll(std::int64_t now_ns, std::span<CanFrame> out) n
   };
   if (!booted_) {  // the boot-up message, then pre-operational (CiA 301)
     const std::uint8_t b = 0x00;
-    if (!push(fw::kCanOpenHeartbeat + cfg_.node_id, 1, &b)) return n;
+    if (!push(kCanOpenHeartbeat + cfg_.node_id, 1, &b)) return n;
     booted_ = true;
-    state_ = fw::NmtState::pre_operational;
+    state_ = NmtState::pre_operational;
     next_hb_ns_ = now_ns + cfg_.heartbeat_period_ns;
   }
   if (now_ns >= next_hb_ns_) {
     const auto b = static_cast<std::uint8_t>(state_);
-    if (!push(fw::kCanOpenHeartbeat + cfg_.node_id, 1, &b)) return n;
+    if (!push(kCanOpenHeartbeat + cfg_.node_id, 1, &b)) return n;
     next_hb_ns_ = now_ns + cfg_.heartbeat_period_ns;
   }
-  if (state_ == fw::NmtState::operational && now_ns >= next_pdo_ns_) {
+  if (state_ == NmtState::operational && now_ns >= next_pdo_ns_) {
     std::uint8_t d[8] = {};
     const std::uint8_t len = cfg_.pdo_bytes > 8 ? 8 : cfg_.pdo_bytes;
     for (std::uint8_t i = 0; i < len && i < 4; ++i) d[i] = static_cast<std::uint8_t>(position_ >> (8 * i));
-    if (!push(fw::kCanOpenTpdo1 + cfg_.node_id, len, d)) return n;
+    if (!push(kCanOpenTpdo1 + cfg_.node_id, len, d)) return n;
     next_pdo_ns_ = now_ns + cfg_.pdo_period_ns;
   }
   return n;
 }
 
-}  // namespace osteon::mocks
+}  // namespace osteon

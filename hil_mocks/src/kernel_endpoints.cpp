@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <fstream>
 
-namespace osteon::mocks {
+namespace osteon {
 namespace {
 
 bool write_event(int fd, const uhid_event& ev) noexcept {
@@ -43,7 +43,7 @@ Result<std::unique_ptr<UhidDevice>> UhidDevice::open(const Options& options) {
                                            std::strerror(errno)));
   std::unique_ptr<UhidDevice> d(new UhidDevice(fd, options));
   if (d->options_.descriptor.empty()) {
-    const auto desc = fw::reference_hid_descriptor();
+    const auto desc = reference_hid_descriptor();
     d->options_.descriptor.assign(desc.begin(), desc.end());
   }
   if (auto ok = d->create(); !ok) return std::unexpected(ok.error());
@@ -144,4 +144,4 @@ bool GpioSimChip::set_level(unsigned line, bool high) noexcept {
   return ::pwrite(pull_fds_[line], v, std::strlen(v), 0) == static_cast<ssize_t>(std::strlen(v));
 }
 
-}  // namespace osteon::mocks
+}  // namespace osteon

@@ -9,7 +9,7 @@
 #include <numbers>
 #include <sstream>
 
-namespace osteon::mocks {
+namespace osteon {
 namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -153,15 +153,15 @@ void MockMannequin::fill_counts(double t) {
 template <class Sink>
 std::size_t MockMannequin::emit_can_to(std::int64_t t_ns, bool fd, Sink&& sink) {
   fill_counts(static_cast<double>(t_ns) * 1e-9);
-  const auto n = std::min(counts_.size(), fw::kRefMaxJoints);
+  const auto n = std::min(counts_.size(), kRefMaxJoints);
   const std::span<const std::uint16_t> c(counts_.data(), n);
   const std::span<const std::uint8_t> s(status_.data(), n);
   std::size_t accepted = 0;
   if (fd) {
-    if (sink(fw::encode_reference_canfd(c, s, can_counter_, t_ns))) ++accepted;
+    if (sink(encode_reference_canfd(c, s, can_counter_, t_ns))) ++accepted;
   } else {
-    CanFrame frames[fw::kRefGroups];
-    const std::size_t k = fw::encode_reference_can(c, s, can_counter_, frames, t_ns);
+    CanFrame frames[kRefGroups];
+    const std::size_t k = encode_reference_can(c, s, can_counter_, frames, t_ns);
     for (std::size_t i = 0; i < k; ++i)
       if (sink(frames[i])) ++accepted;
   }
@@ -178,8 +178,8 @@ std::size_t MockMannequin::emit_can(std::int64_t t_ns, CanTransport& link, bool 
 
 HidReport MockMannequin::hid_report(std::int64_t t_ns) {
   fill_counts(static_cast<double>(t_ns) * 1e-9);
-  const auto n = std::min(counts_.size(), fw::kRefMaxJoints);
-  const HidReport r = fw::encode_reference_hid(std::span<const std::uint16_t>(counts_.data(), n),
+  const auto n = std::min(counts_.size(), kRefMaxJoints);
+  const HidReport r = encode_reference_hid(std::span<const std::uint16_t>(counts_.data(), n),
                                                std::span<const std::uint8_t>(status_.data(), n), hid_counter_, t_ns);
   hid_counter_ = static_cast<std::uint8_t>((hid_counter_ + 1) & 0x0F);
   return r;
@@ -237,4 +237,4 @@ std::size_t MockMannequin::emit_gpio(std::int64_t t_ns, MockGpioLines& lines) {
   return edges;
 }
 
-}  // namespace osteon::mocks
+}  // namespace osteon

@@ -2,7 +2,7 @@
 
 #include <osteon/hil_mocks/mock_transports.hpp>
 
-namespace osteon::mocks {
+namespace osteon {
 
 namespace {
 
@@ -23,7 +23,7 @@ class MockMannequinBus final : public CanTransport {
 
 }  // namespace
 
-Result<std::unique_ptr<CanTransport>> make_mock_mannequin_bus(const bridge::MockMannequinSpec& spec) {
+Result<std::unique_ptr<CanTransport>> make_mock_mannequin_bus(const MockMannequinSpec& spec) {
   Motion motion = Motion::walking(spec.joints);
   if (!spec.keyframes.empty()) {
     auto k = Motion::load_keyframes(spec.keyframes, spec.joints);
@@ -38,7 +38,7 @@ Result<std::unique_ptr<CanTransport>> make_mock_mannequin_bus(const bridge::Mock
   return std::unique_ptr<CanTransport>(std::make_unique<MockMannequinBus>(std::move(m), spec.fd));
 }
 
-MockMannequinTransports::MockMannequinTransports(std::unique_ptr<bridge::TransportFactory> others)
+MockMannequinTransports::MockMannequinTransports(std::unique_ptr<TransportFactory> others)
     : others_(std::move(others)) {}
 
 Result<std::unique_ptr<CanTransport>> MockMannequinTransports::can(std::size_t index, const SocketCanOptions& o) {
@@ -50,8 +50,8 @@ Result<std::unique_ptr<HidTransport>> MockMannequinTransports::hid(std::size_t i
 Result<std::unique_ptr<GpioTransport>> MockMannequinTransports::gpio(std::size_t index, const GpioOptions& o) {
   return others_->gpio(index, o);
 }
-Result<std::unique_ptr<CanTransport>> MockMannequinTransports::mock(std::size_t, const bridge::MockMannequinSpec& spec) {
+Result<std::unique_ptr<CanTransport>> MockMannequinTransports::mock(std::size_t, const MockMannequinSpec& spec) {
   return make_mock_mannequin_bus(spec);
 }
 
-}  // namespace osteon::mocks
+}  // namespace osteon

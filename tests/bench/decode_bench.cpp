@@ -15,13 +15,13 @@ namespace {
 
 constexpr double kBusFramesPerSecond = 9000.0;  // 1 Mbit/s, 8-byte frames, 11-bit ids, with stuffing
 
-osteon::fw::CanDecoder make_decoder(bool fd) {
-  auto dbc = osteon::fw::load_dbc(std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/osteon-mannequin.dbc");
+osteon::CanDecoder make_decoder(bool fd) {
+  auto dbc = osteon::load_dbc(std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/osteon-mannequin.dbc");
   if (!dbc) {
     std::fprintf(stderr, "%s\n", dbc.error().message.c_str());
     std::exit(2);
   }
-  auto d = osteon::fw::CanDecoder::create(*dbc, osteon::fw::reference_can_config(32, 0, fd));
+  auto d = osteon::CanDecoder::create(*dbc, osteon::reference_can_config(32, 0, fd));
   if (!d) std::exit(2);
   return std::move(*d);
 }
@@ -33,7 +33,7 @@ std::vector<osteon::CanFrame> classic_frames() {
   std::array<osteon::CanFrame, 8> group{};
   for (std::uint8_t c = 0; c < 16; ++c) {
     for (std::size_t k = 0; k < 32; ++k) counts[k] = static_cast<std::uint16_t>(c * 97 + k * 31);
-    osteon::fw::encode_reference_can(counts, {}, c, group);
+    osteon::encode_reference_can(counts, {}, c, group);
     frames.insert(frames.end(), group.begin(), group.end());
   }
   return frames;
@@ -65,7 +65,7 @@ void BM_DecodeReferenceFd(benchmark::State& state) {
   auto d = make_decoder(true);
   std::array<osteon::CanFrame, 16> frames{};
   std::array<std::uint16_t, 32> counts{};
-  for (std::uint8_t c = 0; c < 16; ++c) frames[c] = osteon::fw::encode_reference_canfd(counts, {}, c);
+  for (std::uint8_t c = 0; c < 16; ++c) frames[c] = osteon::encode_reference_canfd(counts, {}, c);
   std::array<osteon::Reading, 32> out{};
   std::size_t n = 0, readings = 0;
   for (auto _ : state) {

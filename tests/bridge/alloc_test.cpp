@@ -11,13 +11,13 @@
 #include <gtest/gtest.h>
 
 namespace {
-using namespace osteon::bridge;
+using namespace osteon;
 using osteon::test::AllocGuard;
 
 TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
   osteon::test::TempDir dir;
-  osteon::mocks::MockMannequinTransports demo_transports;
-  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
+  osteon::MockMannequinTransports demo_transports;
+  auto m = parse_mannequin(osteon::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
   ASSERT_TRUE(m) << m.error().message;
   OutputFlags flags;
   flags.udp = "127.0.0.1:9";  // discard port: sends succeed or fail, counted either way
@@ -27,7 +27,7 @@ TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
   ASSERT_TRUE(sink) << sink.error().message;
   RecorderOptions ro;
   ro.dir = dir.path() / "rec";
-  auto rec = Recorder::start(ro, {m->sources[0]->stream(), {osteon::bridge::StreamKind::hid, "h"}, {osteon::bridge::StreamKind::gpio, "g"}});
+  auto rec = Recorder::start(ro, {m->sources[0]->stream(), {osteon::StreamKind::hid, "h"}, {osteon::StreamKind::gpio, "g"}});
   ASSERT_TRUE(rec);
   m->sources[0]->attach_recorder(rec->get(), 0);
   PoseSink* sinks[] = {sink->get()};
@@ -68,8 +68,8 @@ TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
 // The embedding API's host-driven cycle: poll, step, the outputs, the snapshot into two readers.
 TEST(BridgeAlloc, PipelineCycleWithOutputsAndSnapshotReadersAllocatesNothing) {
   osteon::test::TempDir dir;
-  osteon::mocks::MockMannequinTransports demo_transports;
-  auto p = Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &demo_transports);
+  osteon::MockMannequinTransports demo_transports;
+  auto p = Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &demo_transports);
   ASSERT_TRUE(p) << p.error().message;
   OutputFlags flags;
   flags.poses = (dir.path() / "poses.jsonl").string();

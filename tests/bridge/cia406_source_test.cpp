@@ -24,11 +24,11 @@ class BusRef final : public osteon::CanTransport {
 
 TEST(CanCia406Source, StartsTheNodeAndDecodesItsPositionByConfigurationOnly) {
   osteon::MockCanBus bus(1024);
-  osteon::mocks::MockCia406Node node({.node_id = 5, .heartbeat_period_ns = 100'000'000, .pdo_period_ns = 1'000'000});
-  osteon::fw::Cia406Config cfg;
+  osteon::MockCia406Node node({.node_id = 5, .heartbeat_period_ns = 100'000'000, .pdo_period_ns = 1'000'000});
+  osteon::Cia406Config cfg;
   cfg.node_id = 5;
   cfg.channel = 3;
-  auto src = osteon::bridge::make_cia406_source("test", std::make_unique<BusRef>(bus), {cfg});
+  auto src = osteon::make_cia406_source("test", std::make_unique<BusRef>(bus), {cfg});
   std::array<osteon::CanFrame, 16> frames{};
   std::array<osteon::Reading, 16> readings{};
   std::size_t got = 0;
@@ -46,12 +46,12 @@ TEST(CanCia406Source, StartsTheNodeAndDecodesItsPositionByConfigurationOnly) {
     }
     osteon::CanFrame sent;
     while (bus.pop_sent(sent)) {  // what the bridge sent reaches the node
-      if (sent.id == 0 && sent.data[0] == osteon::fw::kNmtStart) ++starts;
+      if (sent.id == 0 && sent.data[0] == osteon::kNmtStart) ++starts;
       node.receive(sent);
     }
   }
   EXPECT_GE(starts, 1);  // NMT start on bus-up (and on the node's boot-up message)
-  EXPECT_EQ(node.state(), osteon::fw::NmtState::operational);
+  EXPECT_EQ(node.state(), osteon::NmtState::operational);
   EXPECT_GT(got, 250u);  // a PDO every millisecond once started
   EXPECT_NEAR(last, 1000 + 299, 1.0);
 }

@@ -12,17 +12,17 @@
 #include <thread>
 
 namespace {
-using namespace osteon::bridge;
+using namespace osteon;
 constexpr std::int64_t kMs = 1'000'000;
 
-std::unique_ptr<Pipeline> demo(osteon::mocks::MockMannequinTransports& t) {
-  auto p = Pipeline::parse(osteon::mocks::demo_config_text(), "<built-in demo>", ".", &t);
+std::unique_ptr<Pipeline> demo(osteon::MockMannequinTransports& t) {
+  auto p = Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &t);
   EXPECT_TRUE(p) << p.error().message;
   return p ? std::move(*p) : nullptr;
 }
 
 TEST(PipelineHostLoop, EveryCycleIsInTheSnapshotExactlyAsTheStateHasIt) {
-  osteon::mocks::MockMannequinTransports t;
+  osteon::MockMannequinTransports t;
   auto p = demo(t);
   ASSERT_TRUE(p);
   auto snap = std::make_unique<CycleSnapshot>();
@@ -75,7 +75,7 @@ TEST(PipelineHostLoop, EveryCycleIsInTheSnapshotExactlyAsTheStateHasIt) {
 }
 
 TEST(PipelineOwnThread, ALoopThreadAndAReaderThreadNeverSeeATornSnapshot) {
-  osteon::mocks::MockMannequinTransports t;
+  osteon::MockMannequinTransports t;
   auto p = demo(t);
   ASSERT_TRUE(p);
   auto reader = p->add_snapshot_reader();
@@ -133,7 +133,7 @@ TEST(PipelineErrors, BadConfigsAndMissingDevicesAreValuesNamingTheKey) {
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.error().message.find("m.toml"), std::string::npos) << bad.error().message;
   // kind = "mock" with the real drivers only: refused, naming the transport.
-  auto real = Pipeline::parse(osteon::mocks::demo_config_text(), "demo.toml", ".");
+  auto real = Pipeline::parse(osteon::demo_config_text(), "demo.toml", ".");
   ASSERT_FALSE(real);
   EXPECT_NE(real.error().message.find("transports[0]"), std::string::npos) << real.error().message;
   auto missing = Pipeline::load("/nonexistent/mannequin.toml");

@@ -15,7 +15,6 @@
 
 namespace {
 using namespace osteon;
-using namespace osteon::bridge;
 using osteon::test::TempDir;
 
 std::string line_of(const CanFrame& f, std::string_view iface) {
@@ -193,16 +192,17 @@ TEST(Recording, BadRecordingsNameFileAndLine) {
 // A sink that keeps every cycle's pose, bit for bit.
 struct KeepPoses final : PoseSink {
   std::vector<PoseFrame> frames;
-  PoseFrameSource src;
-  void publish(const SkeletonModel& model, const PoseState& st, std::int64_t t) noexcept override {
+  void publish(const CycleSnapshot& s) noexcept override {
     PoseFrame f{};
-    src.fill(model, st, t, f);
+    f.t_ns = s.t_ns;
+    f.bone_count = s.bone_count;
+    for (std::uint32_t b = 0; b < s.bone_count; ++b) f.bones[b] = {s.bones[b].position, s.bones[b].orientation, s.bones[b].flags};
     frames.push_back(f);  // (test sink: not real-time)
   }
 };
 
 std::string demo_config_with(std::string_view extra) {
-  std::string text(osteon::mocks::demo_config_text());
+  std::string text(osteon::demo_config_text());
   text.replace(text.find("protocol = \"reference\""), 0, std::string(extra));
   return text;
 }
@@ -211,7 +211,7 @@ std::string demo_config_with(std::string_view extra) {
 void live_then_replay(std::string_view transport_extra) {
   TempDir dir;
   const std::string text = demo_config_with(transport_extra);
-  osteon::mocks::MockMannequinTransports demo_transports;
+  osteon::MockMannequinTransports demo_transports;
   auto live = parse_mannequin(text, "demo.toml", dir.path(), true, &demo_transports);
   ASSERT_TRUE(live) << live.error().message;
   RecorderOptions ro;
@@ -273,7 +273,7 @@ TEST(Recording, ReplayRefusesAConfigWhoseTransportsDiffer) {
   auto rp = Replay::open(dir.path());
   ASSERT_TRUE(rp);
   auto factory = replay_transports(**rp);
-  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "demo.toml", dir.path(), true, factory.get());
+  auto m = parse_mannequin(osteon::demo_config_text(), "demo.toml", dir.path(), true, factory.get());
   ASSERT_FALSE(m);
   EXPECT_NE(m.error().message.find("transports[0]"), std::string::npos) << m.error().message;
 }

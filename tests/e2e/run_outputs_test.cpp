@@ -41,9 +41,9 @@ constexpr double kHalfCount = 0.5 * 2.0 * std::numbers::pi / 4096.0;  // rad
 
 // The script, recomputed from the mock's own motion description (not from osteon's decoding).
 struct Script {
-  osteon::mocks::Motion motion;
+  osteon::Motion motion;
   std::size_t knee_l = 0, knee_r = 0;
-  explicit Script(const std::vector<std::string>& channels) : motion(osteon::mocks::Motion::walking(channels)) {
+  explicit Script(const std::vector<std::string>& channels) : motion(osteon::Motion::walking(channels)) {
     knee_l = static_cast<std::size_t>(std::find(channels.begin(), channels.end(), "knee_l") - channels.begin());
     knee_r = static_cast<std::size_t>(std::find(channels.begin(), channels.end(), "knee_r") - channels.begin());
   }
@@ -112,7 +112,7 @@ std::uint16_t free_tcp_port() {
 TEST(EndToEnd, OsteonRunFeedsUdpOpenIgtlinkAndSharedMemoryClientsWithTheScriptedMotion) {
   TempDir dir;
   const std::string config = std::string(OSTEON_SOURCE_DIR) + "/examples/demo-mannequin.toml";
-  auto m = osteon::bridge::load_mannequin(config, false);
+  auto m = osteon::load_mannequin(config, false);
   ASSERT_TRUE(m) << m.error().message;
   const Script script(m->model->channel_names);
   const auto& bones = m->model->bone_names;

@@ -38,9 +38,9 @@ struct Injection {
 };
 
 struct Snapshot {
-  fw::CanDecoderCounters can;
-  fw::HidDecoderCounters hid;
-  fw::QuadratureCounters quad;
+  CanDecoderCounters can;
+  HidDecoderCounters hid;
+  QuadratureCounters quad;
   MockFaultCounters bus, dev, lines;
   LinkCounters bus_link, dev_link;
 };

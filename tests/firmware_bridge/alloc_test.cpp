@@ -20,7 +20,7 @@
 
 namespace {
 using Guard = osteon::test::AllocGuard;
-using namespace osteon::fw;
+using namespace osteon;
 
 const std::string kData = std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/";
 
@@ -76,7 +76,7 @@ TEST(AllocDecoders, HidQuadratureAndCia406AllocateNothing) {
   HidDecoder hid(std::move(*map));
   QuadratureDecoder quad(QuadratureConfig{});
   Cia406Decoder can_open(Cia406Config{.node_id = 2});
-  osteon::mocks::MockCia406Node node(osteon::mocks::MockCia406Config{.node_id = 2});
+  osteon::MockCia406Node node(osteon::MockCia406Config{.node_id = 2});
   std::array<std::uint16_t, 32> counts{};
   std::array<osteon::Reading, 64> out{};
   std::array<osteon::CanFrame, 4> frames{};

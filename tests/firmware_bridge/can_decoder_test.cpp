@@ -11,8 +11,8 @@ namespace {
 
 using osteon::CanFrame;
 using osteon::Reading;
-using osteon::fw::CanDecoder;
-using osteon::fw::CanDecoderConfig;
+using osteon::CanDecoder;
+using osteon::CanDecoderConfig;
 
 // Independent reference: one bit at a time, straight from the DBC definition.
 // Intel: bit i of the value is frame bit (start + i). Motorola: the value's MSB is frame bit
@@ -70,7 +70,7 @@ CanFrame frame(std::uint32_t id, std::initializer_list<std::uint8_t> bytes, std:
 }
 
 CanDecoder make(const CanDecoderConfig& cfg) {
-  auto dbc = osteon::fw::parse_dbc(kDbc, "test.dbc");
+  auto dbc = osteon::parse_dbc(kDbc, "test.dbc");
   EXPECT_TRUE(dbc) << dbc.error().message;
   auto d = CanDecoder::create(*dbc, cfg);
   EXPECT_TRUE(d) << d.error().message;
@@ -131,15 +131,15 @@ TEST(CanDecoder, ExtractionAgreesWithTheBitByBitReferenceEverywhere) {
     const auto start = static_cast<unsigned>(rng() % 512);
     const bool moto = (rng() & 1) != 0;
     const bool sgn = (rng() & 1) != 0;
-    auto f = osteon::fw::make_bit_field(start, len, moto, sgn);
+    auto f = osteon::make_bit_field(start, len, moto, sgn);
     if (!f) continue;
     ++checked;
-    ASSERT_EQ(osteon::fw::extract_bits(data, *f), reference_bits(data, start, len, moto)) << start << " " << len << " " << moto;
-    ASSERT_EQ(osteon::fw::field_value(osteon::fw::extract_bits(data, *f), *f), reference_value(data, start, len, moto, sgn));
+    ASSERT_EQ(osteon::extract_bits(data, *f), reference_bits(data, start, len, moto)) << start << " " << len << " " << moto;
+    ASSERT_EQ(osteon::field_value(osteon::extract_bits(data, *f), *f), reference_value(data, start, len, moto, sgn));
     // insert_bits is the inverse: write a value into zeros, read it back bit by bit.
     std::uint8_t z[64] = {};
     const std::uint64_t v = rng() & (len == 64 ? ~0ull : ((1ull << len) - 1));
-    osteon::fw::insert_bits(z, *f, v);
+    osteon::insert_bits(z, *f, v);
     ASSERT_EQ(reference_bits(z, start, len, moto), v);
   }
   EXPECT_GT(checked, 15000);
@@ -180,7 +180,7 @@ TEST(CanDecoder, UnknownIdsShortFramesAndRemoteFramesAreCountedAndIgnored) {
   EXPECT_EQ(d.decode(frame(0x80001234u, {1, 2}), out), 0u);
   EXPECT_EQ(d.decode(frame(100, {1}), out), 0u);         // needs 2 bytes
   EXPECT_EQ(d.decode(frame(291, {1, 2, 3, 4, 5, 6, 7}), out), 0u);  // needs 8 (Intel64, Flag)
-  EXPECT_EQ(d.decode(frame(100 | osteon::fw::kCanRtrFlag, {}), out), 0u);
+  EXPECT_EQ(d.decode(frame(100 | osteon::kCanRtrFlag, {}), out), 0u);
   CanFrame lying = frame(100, {0x01, 0x02});
   lying.len = 200;  // a length beyond the buffer is clamped to 64, never read past it
   EXPECT_EQ(d.decode(lying, out), 1u);
@@ -196,7 +196,7 @@ TEST(CanDecoder, UnknownIdsShortFramesAndRemoteFramesAreCountedAndIgnored) {
 }
 
 TEST(CanDecoder, BindingErrorsNameTheSignal) {
-  auto dbc = osteon::fw::parse_dbc(std::string(kDbc) + "BO_ 101 Dup: 2 Ecu\n SG_ Q : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n", "test.dbc");
+  auto dbc = osteon::parse_dbc(std::string(kDbc) + "BO_ 101 Dup: 2 Ecu\n SG_ Q : 0|16@1+ (1,0) [0|0] \"\" Vector__XXX\n", "test.dbc");
   ASSERT_TRUE(dbc) << dbc.error().message;
   CanDecoderConfig cfg;
   cfg.bindings = {{"Nope", 0, false, ""}};

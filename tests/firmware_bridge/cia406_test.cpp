@@ -7,12 +7,11 @@
 #include <array>
 
 namespace {
-
-using namespace osteon::fw;
 using osteon::CanFrame;
+using namespace osteon;
 using osteon::Reading;
-using osteon::mocks::MockCia406Config;
-using osteon::mocks::MockCia406Node;
+using osteon::MockCia406Config;
+using osteon::MockCia406Node;
 
 TEST(CanCia406, NmtStartFrame) {
   const CanFrame f = nmt_start_frame(5);

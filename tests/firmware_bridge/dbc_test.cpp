@@ -9,14 +9,14 @@
 namespace {
 
 using osteon::ErrorKind;
-using osteon::fw::Dbc;
-using osteon::fw::MuxRole;
-using osteon::fw::parse_dbc;
+using osteon::Dbc;
+using osteon::MuxRole;
+using osteon::parse_dbc;
 
 const std::string kSource = std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/osteon-mannequin.dbc";
 
 TEST(Dbc, ReadsTheReferenceMannequinDbc) {
-  auto dbc = osteon::fw::load_dbc(kSource);
+  auto dbc = osteon::load_dbc(kSource);
   ASSERT_TRUE(dbc) << dbc.error().message;
   ASSERT_EQ(dbc->messages.size(), 9u);
   const auto* g0 = dbc->message("Joints_G0");
@@ -142,7 +142,7 @@ TEST(Dbc, MalformedLinesGiveFileLineMessageAndSignal) {
 }
 
 TEST(Dbc, MissingFileIsAnIoError) {
-  auto r = osteon::fw::load_dbc("/nonexistent/x.dbc");
+  auto r = osteon::load_dbc("/nonexistent/x.dbc");
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().kind, ErrorKind::io);
   EXPECT_EQ(r.error().message, "/nonexistent/x.dbc: cannot open");

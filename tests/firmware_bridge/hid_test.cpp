@@ -8,9 +8,8 @@
 #include <array>
 
 namespace {
-
-using namespace osteon::fw;
 using osteon::HidReport;
+using namespace osteon;
 using osteon::Reading;
 
 const std::string kMapPath = std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/osteon-mannequin-hid.toml";

@@ -9,8 +9,8 @@
 namespace {
 
 using osteon::GpioEdge;
-using osteon::fw::QuadratureConfig;
-using osteon::fw::QuadratureDecoder;
+using osteon::QuadratureConfig;
+using osteon::QuadratureDecoder;
 
 constexpr std::uint16_t A = 3, B = 5, Z = 7;  // configurable lines, not 0/1/2
 GpioEdge e(std::uint16_t line, bool rising, std::int64_t t) { return GpioEdge{line, static_cast<std::uint8_t>(rising), t}; }
@@ -26,7 +26,7 @@ QuadratureConfig config() {
 }
 
 TEST(Quadrature, TheStateTableIsTheGrayCode) {
-  using osteon::fw::kQuadTable;
+  using osteon::kQuadTable;
   // Forward: 00 -> 01 -> 11 -> 10 -> 00 (state = B << 1 | A).
   const int fwd[4] = {0, 1, 3, 2};
   for (int i = 0; i < 4; ++i) {
@@ -34,7 +34,7 @@ TEST(Quadrature, TheStateTableIsTheGrayCode) {
     EXPECT_EQ(kQuadTable[static_cast<std::size_t>(s << 2 | n)], 1);
     EXPECT_EQ(kQuadTable[static_cast<std::size_t>(n << 2 | s)], -1);
     EXPECT_EQ(kQuadTable[static_cast<std::size_t>(s << 2 | s)], 0);
-    EXPECT_EQ(kQuadTable[static_cast<std::size_t>(s << 2 | (s ^ 3))], osteon::fw::kQuadIllegal);
+    EXPECT_EQ(kQuadTable[static_cast<std::size_t>(s << 2 | (s ^ 3))], osteon::kQuadIllegal);
   }
 }
 

@@ -9,9 +9,8 @@
 #include <string_view>
 
 namespace {
-
-using namespace osteon::fw;
 using osteon::CanFrame;
+using namespace osteon;
 using osteon::Reading;
 
 const std::string kDbcPath = std::string(OSTEON_SOURCE_DIR) + "/firmware_bridge/data/osteon-mannequin.dbc";

@@ -21,13 +21,13 @@
 
 namespace {
 
-const osteon::fw::Dbc& reference_dbc() {
-  static const osteon::fw::Dbc dbc =
-      *osteon::fw::load_dbc(std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data/osteon-mannequin.dbc");
+const osteon::Dbc& reference_dbc() {
+  static const osteon::Dbc dbc =
+      *osteon::load_dbc(std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data/osteon-mannequin.dbc");
   return dbc;
 }
 
-void check_counts(const osteon::fw::CanDecoderCounters& c) {
+void check_counts(const osteon::CanDecoderCounters& c) {
   // Each frame ends in exactly one bucket.
   OSTEON_FUZZ_CHECK(c.decoded + c.unknown_id + c.short_frames + c.not_data + c.integrity.repeated +
                         c.integrity.corrupted ==
@@ -49,7 +49,7 @@ void check_out(std::span<const osteon::Reading> r, std::size_t n, std::size_t ca
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace osteon::fw;
+  using namespace osteon;
   // Built once, copied fresh for every input (a decoder has state: the rolling counters).
   static const CanDecoder classic0 = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, false));
   static const CanDecoder fd0 = *CanDecoder::create(reference_dbc(), reference_can_config(32, 0, true));

@@ -13,12 +13,12 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   osteon::fuzz::Input in(data, size);
   const std::string_view text = in.text_until_separator();
-  auto dbc = osteon::fw::parse_dbc(text, "fuzz.dbc");
+  auto dbc = osteon::parse_dbc(text, "fuzz.dbc");
   if (!dbc) {
     OSTEON_FUZZ_CHECK(dbc.error().message.find("fuzz.dbc") != std::string::npos);
     return 0;
   }
-  osteon::fw::CanDecoderConfig cfg;
+  osteon::CanDecoderConfig cfg;
   std::uint16_t ch = 0;
   for (const auto& m : dbc->messages) {
     OSTEON_FUZZ_CHECK(m.dlc <= 64);
@@ -32,7 +32,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
     }
   }
-  auto dec = osteon::fw::CanDecoder::create(*dbc, cfg);
+  auto dec = osteon::CanDecoder::create(*dbc, cfg);
   if (!dec) {  // e.g. duplicate message names: a clear error
     OSTEON_FUZZ_CHECK(!dec.error().message.empty());
     return 0;

@@ -18,7 +18,7 @@
 #endif
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace osteon::fw;
+  using namespace osteon;
   static const HidReportMap map =
       *load_hid_map(std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data/osteon-mannequin-hid.toml");
   HidDecoder dec(map);

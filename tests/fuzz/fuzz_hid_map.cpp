@@ -11,7 +11,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   osteon::fuzz::Input in(data, size);
   const std::string_view text = in.text_until_separator();
-  auto map = osteon::fw::parse_hid_map(text, "fuzz-hid.toml");
+  auto map = osteon::parse_hid_map(text, "fuzz-hid.toml");
   if (!map) {
     OSTEON_FUZZ_CHECK(map.error().message.find("fuzz-hid.toml") != std::string::npos);
     return 0;
@@ -28,7 +28,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     OSTEON_FUZZ_CHECK(r.counter_field < static_cast<int>(r.fields.size()));
     OSTEON_FUZZ_CHECK(r.crc_field < static_cast<int>(r.fields.size()));
   }
-  osteon::fw::HidDecoder dec(std::move(*map));
+  osteon::HidDecoder dec(std::move(*map));
   std::array<osteon::Reading, 80> out{};
   std::uint64_t reports = 0;
   while (!in.empty() && reports < 256) {

@@ -27,7 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   for (const char* dev : {"/dev", "/proc", "/sys"})
     if (text.find(dev) != std::string_view::npos) return 0;
-  auto m = osteon::bridge::parse_mannequin(text, "fuzz-mannequin.toml", base, /*open_devices=*/false);
+  auto m = osteon::parse_mannequin(text, "fuzz-mannequin.toml", base, /*open_devices=*/false);
   if (!m) {
     OSTEON_FUZZ_CHECK(!m.error().message.empty());
     return 0;

@@ -13,7 +13,7 @@
 #include <cstdlib>
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace osteon::fw;
+  using namespace osteon;
   osteon::fuzz::Input in(data, size);
   const std::uint8_t setup = in.u8();
   QuadratureConfig cfg;

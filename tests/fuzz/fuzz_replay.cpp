@@ -12,8 +12,7 @@
 #include <cstring>
 #include <string_view>
 
-using namespace osteon::bridge;
-
+using namespace osteon;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   std::size_t pos = 0;

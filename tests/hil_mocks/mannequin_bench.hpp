@@ -26,13 +26,13 @@ struct MannequinBench {
   std::vector<std::string> names;               // channel names, model order
   std::unique_ptr<SkeletonModel> model;
   std::unique_ptr<PoseState> state;
-  std::unique_ptr<mocks::MockMannequin> mannequin;
+  std::unique_ptr<MockMannequin> mannequin;
   MockCanBus bus{4096};
   MockHidDevice hid{4096};
   MockGpioLines lines{3, 1 << 16};
-  std::optional<fw::CanDecoder> can;
-  std::optional<fw::HidDecoder> hid_decoder;
-  std::optional<fw::QuadratureDecoder> quad;
+  std::optional<CanDecoder> can;
+  std::optional<HidDecoder> hid_decoder;
+  std::optional<QuadratureDecoder> quad;
   Transport transport;
   bool gpio_elbow;
   std::size_t elbow = 0;  // channel index of elbow_l (the GPIO one when gpio_elbow)
@@ -67,22 +67,22 @@ struct MannequinBench {
     model = std::make_unique<SkeletonModel>(std::move(*m));
     names = model->channel_names;
     elbow = *model->channel_index("elbow_l");
-    mannequin = std::make_unique<mocks::MockMannequin>(
-        mocks::Motion::walking(names), std::vector<mocks::EncoderModel>(names.size(), {4096.0, kZero, 1.0}));
+    mannequin = std::make_unique<MockMannequin>(
+        Motion::walking(names), std::vector<EncoderModel>(names.size(), {4096.0, kZero, 1.0}));
     const std::size_t can_joints = gpio ? names.size() - 1 : names.size();
     const auto dir = std::filesystem::path(OSTEON_SOURCE_DIR) / "firmware_bridge/data";
-    auto dbc = fw::load_dbc(dir / "osteon-mannequin.dbc");
+    auto dbc = load_dbc(dir / "osteon-mannequin.dbc");
     if (!dbc) throw std::runtime_error(dbc.error().message);
-    auto dec = fw::CanDecoder::create(*dbc, fw::reference_can_config(can_joints, 0, t == Transport::canfd || t == Transport::mixed));
+    auto dec = CanDecoder::create(*dbc, reference_can_config(can_joints, 0, t == Transport::canfd || t == Transport::mixed));
     if (!dec) throw std::runtime_error(dec.error().message);
     can.emplace(std::move(*dec));
-    auto map = fw::load_hid_map(dir / "osteon-mannequin-hid.toml");
+    auto map = load_hid_map(dir / "osteon-mannequin-hid.toml");
     if (!map) throw std::runtime_error(map.error().message);
     hid_decoder.emplace(std::move(*map));
     if (gpio) {
       mannequin->add_quadrature(elbow, 0, kQuadCpr);
       mannequin->emit_gpio(0, lines);  // initial levels
-      fw::QuadratureConfig qc;
+      QuadratureConfig qc;
       qc.line_a = 0;
       qc.line_b = 1;
       qc.line_z = 2;

@@ -139,7 +139,7 @@ TEST(MannequinFaultsCan, EncoderStatusBitsFlagTheJointAndHoldIt) {
   const auto hip = *b.model->channel_index("hips_rotation");
   const auto& j = b.model->joints[static_cast<std::size_t>(b.model->joint_of_bone[*b.model->bone_index("hips")])];
   const double held = b.state->dof[j.first_dof + 2];
-  b.mannequin->set_status(hip, osteon::fw::kJointMagnetRange);  // magnet out of range: value not trusted
+  b.mannequin->set_status(hip, osteon::kJointMagnetRange);  // magnet out of range: value not trusted
   run(b, 300, 400);
   EXPECT_NE(b.state->bones[*b.model->bone_index("hips")].flags & osteon::kBoneFaulted, 0);
   EXPECT_DOUBLE_EQ(b.state->dof[j.first_dof + 2], held);  // hips hold (its policy)
@@ -290,16 +290,16 @@ TEST(HilScenarioMixed, CanFdHidAndGpioAtOnceComeBackWithinTheEncoderResolution) 
 // and every index pulse come back; a one-line spike is two legal edges that cancel.
 TEST(HilScenarioGpio, CountsIndexCaptureAndSpikesMatchTheMannequin) {
   constexpr double kDeg = std::numbers::pi / 180.0;
-  osteon::mocks::JointScript s;
+  osteon::JointScript s;
   s.keys = {{0.0, 0.0}, {0.1, 0.0}, {0.2, 3 * kDeg}, {0.4, 3 * kDeg}, {0.5, 0.0}, {0.7, 0.0}, {0.8, -2 * kDeg},
             {1.0, -2 * kDeg}, {1.1, 1 * kDeg}, {1.3, 1 * kDeg}};
-  osteon::mocks::MockMannequin m(osteon::mocks::Motion({s}), {{2000.0, 0.0, 1.0}});
+  osteon::MockMannequin m(osteon::Motion({s}), {{2000.0, 0.0, 1.0}});
   m.add_quadrature(0, 0, 2000.0);
   osteon::MockGpioLines lines(3, 1 << 16);
   m.emit_gpio(0, lines);
   std::array<osteon::GpioEdge, 4096> edges{};
   (void)lines.receive(edges);
-  osteon::fw::QuadratureDecoder q(osteon::fw::QuadratureConfig{}, lines.level(0), lines.level(1));
+  osteon::QuadratureDecoder q(osteon::QuadratureConfig{}, lines.level(0), lines.level(1));
   std::uint64_t pulses = 0;
   for (int ms = 1; ms <= 1300; ++ms) {
     m.emit_gpio(ms * kMs, lines);
@@ -321,10 +321,10 @@ TEST(MannequinKernelEndpoints, OpenFailsCleanlyWithoutUhidOrGpioSim) {
   // The build hosts have neither; the HIL VM has both and drives them for real.
   if (std::filesystem::exists("/dev/uhid") || std::filesystem::exists("/sys/kernel/config/gpio-sim"))
     GTEST_SKIP() << "this kernel has uhid or gpio-sim: the HIL suite covers them";
-  auto u = osteon::mocks::UhidDevice::open({});
+  auto u = osteon::UhidDevice::open({});
   ASSERT_FALSE(u);
   EXPECT_NE(u.error().message.find("/dev/uhid"), std::string::npos);
-  auto g = osteon::mocks::GpioSimChip::create("osteon-test", 3);
+  auto g = osteon::GpioSimChip::create("osteon-test", 3);
   ASSERT_FALSE(g);
   EXPECT_NE(g.error().message.find("gpio-sim"), std::string::npos);
 }

@@ -18,7 +18,7 @@
 #include <thread>
 
 namespace {
-using namespace osteon::bridge;
+using namespace osteon;
 
 long rss_kib() {
   std::ifstream in("/proc/self/status");
@@ -40,7 +40,7 @@ struct GuardSink final : PoseSink {
   std::uint64_t cycle = 0, after = 1000;
   alignas(osteon::test::AllocGuard) unsigned char guard[sizeof(osteon::test::AllocGuard)];
   std::atomic<std::int64_t> allocations{-1};
-  void publish(const osteon::SkeletonModel&, const osteon::PoseState&, std::int64_t) noexcept override {
+  void publish(const CycleSnapshot&) noexcept override {
     if (++cycle == after) new (guard) osteon::test::AllocGuard();  // (lives until the thread ends)
     if (cycle >= after) allocations.store(static_cast<std::int64_t>(osteon::test::AllocGuard::count()));
   }
@@ -51,8 +51,8 @@ TEST(Soak, DemoAtOneKilohertzWithEveryOutput) {
   const double seconds = env ? std::atof(env) : 600.0;
   ASSERT_GT(seconds, 2.0);
   osteon::test::TempDir dir;
-  osteon::mocks::MockMannequinTransports demo_transports;
-  auto m = parse_mannequin(osteon::mocks::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
+  osteon::MockMannequinTransports demo_transports;
+  auto m = parse_mannequin(osteon::demo_config_text(), "<built-in demo>", ".", true, &demo_transports);
   ASSERT_TRUE(m) << m.error().message;
   osteon::test::udp::Receiver udp;
   OutputFlags flags;

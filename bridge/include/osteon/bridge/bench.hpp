@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace osteon::bridge {
+namespace osteon {
 
 struct LatencySummary {
   std::size_t samples = 0;
@@ -48,4 +48,4 @@ struct BenchResult {
 // <rect class="bar-bare|bar-osteon" data-lo-ns data-hi-ns data-count>.
 [[nodiscard]] std::string bench_svg(const BenchResult& r);
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-namespace osteon::bridge {
+namespace osteon {
 
 inline constexpr std::string_view kMannequinFormat = "osteon-mannequin/1";
 
@@ -140,7 +140,7 @@ struct Mannequin {
 // remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),
 // the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
 [[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                                         std::vector<fw::Cia406Config> nodes, std::string interface = "can0");
+                                                         std::vector<Cia406Config> nodes, std::string interface = "can0");
 
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
@@ -186,10 +186,13 @@ struct LoopExtras {
 };
 
 // Called once per cycle from the real-time thread after step: must not block or allocate.
+// Every output reads the cycle's snapshot (snapshot.hpp): the cycle fills it once, then hands
+// it to each sink (in the cycle: the per-cycle outputs copy it into their own lossless rings)
+// and to each snapshot reader (latest-value consumers on other threads).
 class PoseSink {
  public:
   virtual ~PoseSink() = default;
-  virtual void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept = 0;
+  virtual void publish(const CycleSnapshot& snapshot) noexcept = 0;
   // Not real-time (the replay): waits until the next publish will not drop for lack of room.
   virtual void wait_for_room() {}
 };
@@ -226,4 +229,4 @@ struct ReplayOptions {
                                                std::span<PoseSink* const> sinks, const ReplayOptions& options,
                                                const std::atomic<bool>& stop);
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-namespace osteon::bridge {
+namespace osteon {
 
 struct OutputFlags {
   std::string poses;  // --poses FILE
@@ -76,9 +76,24 @@ class OutputsSink final : public PoseSink {
   void stop() noexcept {
     for (auto& o : outputs_) o->stop();
   }
-  void publish(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns) noexcept override {
-    frames_.fill(model, state, t_ns, frame_);
+  void publish(const CycleSnapshot& s) noexcept override {
+    pose_frame(s, frame_);
     for (auto& o : outputs_) o->publish(frame_);
+  }
+  // The outputs' PoseFrame of a snapshot: seq from 0 per sink, the first frame's monotonic and
+  // wall-clock times (the same values the cycle's state holds: bit for bit).
+  void pose_frame(const CycleSnapshot& s, PoseFrame& f) noexcept {
+    if (next_seq_ == 0) {
+      t_first_ = s.t_ns;
+      wall_first_ = s.wall_ns;
+    }
+    f.seq = next_seq_++;
+    f.t_ns = s.t_ns;
+    f.t_ns_first = t_first_;
+    f.wall_ns_first = wall_first_;
+    f.bone_count = s.bone_count;
+    for (std::uint32_t b = 0; b < s.bone_count; ++b)
+      f.bones[b] = {s.bones[b].position, s.bones[b].orientation, s.bones[b].flags};
   }
   void wait_for_room() override {
     for (auto& o : outputs_) {
@@ -95,8 +110,9 @@ class OutputsSink final : public PoseSink {
  private:
   OutputsSink() = default;
   std::vector<std::unique_ptr<Output>> outputs_;
-  PoseFrameSource frames_;
+  std::uint64_t next_seq_ = 0;
+  std::int64_t t_first_ = 0, wall_first_ = 0;
   PoseFrame frame_{};
 };
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -20,7 +20,7 @@
 #include <thread>
 #include <vector>
 
-namespace osteon::bridge {
+namespace osteon {
 
 class Pipeline {
  public:
@@ -105,4 +105,4 @@ class Pipeline {
   std::array<Reading, 1024> readings_{};
 };
 
-}  // namespace osteon::bridge
+}  // namespace osteon

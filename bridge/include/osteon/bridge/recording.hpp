@@ -30,7 +30,7 @@
 #include <thread>
 #include <vector>
 
-namespace osteon::bridge {
+namespace osteon {
 
 inline constexpr std::string_view kRecordingFormat = "osteon-recording/1";
 
@@ -183,4 +183,4 @@ class Replay {
   friend struct ReplayGpio;
 };
 
-}  // namespace osteon::bridge
+}  // namespace osteon

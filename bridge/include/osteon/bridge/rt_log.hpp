@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <string_view>
 
-namespace osteon::bridge {
+namespace osteon {
 
 struct RtLogMessage {
   std::int64_t t_ns = 0;
@@ -50,4 +50,4 @@ class RtLog {
   std::atomic<std::uint64_t> dropped_{0};
 };
 
-}  // namespace osteon::bridge
+}  // namespace osteon

@@ -14,7 +14,7 @@
 #include <array>
 #include <cstdint>
 
-namespace osteon::bridge {
+namespace osteon {
 
 inline constexpr std::size_t kMaxTransports = 16;
 
@@ -75,4 +75,4 @@ using SnapshotChannel = TripleBuffer<CycleSnapshot>;
 // Fills the pose, DOF and channel parts of `out` from a cycle's state. noexcept, no allocation.
 void fill_snapshot(const SkeletonModel& model, const PoseState& state, std::int64_t t_ns, CycleSnapshot& out) noexcept;
 
-}  // namespace osteon::bridge
+}  // namespace osteon

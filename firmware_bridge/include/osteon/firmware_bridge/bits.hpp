@@ -11,7 +11,7 @@
 #include <optional>
 #include <span>
 
-namespace osteon::fw {
+namespace osteon {
 
 struct BitField {
   std::uint16_t start = 0;     // see above; < 512 (64 bytes)
@@ -97,4 +97,4 @@ inline void insert_bits(std::span<std::uint8_t> data, const BitField& f, std::ui
   }
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace osteon::fw {
+namespace osteon {
 
 struct CanSignalBinding {
   std::string signal;         // "MESSAGE.SIGNAL", or "SIGNAL" when the name is unique in the DBC
@@ -82,4 +82,4 @@ class CanDecoder {
   CanDecoderCounters counters_;
 };
 
-}  // namespace osteon::fw
+}  // namespace osteon

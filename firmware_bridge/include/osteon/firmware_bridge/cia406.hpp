@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <span>
 
-namespace osteon::fw {
+namespace osteon {
 
 // NMT states as the heartbeat carries them (CiA 301).
 enum class NmtState : std::uint8_t {
@@ -80,4 +80,4 @@ class Cia406Decoder {
   Cia406Counters counters_;
 };
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <span>
 
-namespace osteon::fw {
+namespace osteon {
 
 namespace detail {
 constexpr std::array<std::uint8_t, 256> make_crc8_table(std::uint8_t poly) noexcept {
@@ -31,4 +31,4 @@ inline constexpr std::uint8_t kCrc8XorOut = 0xFF;
   return static_cast<std::uint8_t>(c ^ kCrc8XorOut);
 }
 
-}  // namespace osteon::fw
+}  // namespace osteon

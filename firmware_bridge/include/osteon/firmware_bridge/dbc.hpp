@@ -14,7 +14,7 @@
 #include <string_view>
 #include <vector>
 
-namespace osteon::fw {
+namespace osteon {
 
 inline constexpr std::uint32_t kCanEffFlag = 0x80000000u;  // as in DBC ids and Linux can_id
 inline constexpr std::uint32_t kCanRtrFlag = 0x40000000u;
@@ -68,4 +68,4 @@ struct Dbc {
 [[nodiscard]] Result<Dbc> parse_dbc(std::string_view text, const std::string& source);
 [[nodiscard]] Result<Dbc> load_dbc(const std::filesystem::path& path);
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -16,7 +16,7 @@
 #include <string_view>
 #include <vector>
 
-namespace osteon::fw {
+namespace osteon {
 
 struct HidField {
   std::string name;
@@ -74,4 +74,4 @@ class HidDecoder {
   HidDecoderCounters counters_;
 };
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -9,7 +9,7 @@
 // frame itself is fresh and used. The first frame of a stream is accepted as is.
 #include <cstdint>
 
-namespace osteon::fw {
+namespace osteon {
 
 struct IntegrityCounters {
   std::uint64_t accepted = 0;   // frames whose values were used
@@ -51,4 +51,4 @@ class RollingCounter {
   bool seen_ = false;
 };
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -16,7 +16,7 @@
 #include <cstdint>
 #include <span>
 
-namespace osteon::fw {
+namespace osteon {
 
 struct QuadratureConfig {
   std::uint16_t line_a = 0;   // GpioEdge::line of each signal
@@ -97,4 +97,4 @@ class QuadratureDecoder {
   void unrecord() noexcept;
 };
 
-}  // namespace osteon::fw
+}  // namespace osteon

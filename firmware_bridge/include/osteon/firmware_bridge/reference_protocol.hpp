@@ -13,7 +13,7 @@
 #include <cstdint>
 #include <span>
 
-namespace osteon::fw {
+namespace osteon {
 
 inline constexpr std::size_t kRefMaxJoints = 32;
 inline constexpr std::size_t kRefJointsPerGroup = 4;
@@ -58,4 +58,4 @@ std::size_t encode_reference_can(std::span<const std::uint16_t> counts, std::spa
 // of the classic ones.
 [[nodiscard]] CanDecoderConfig reference_can_config(std::size_t joints, std::uint16_t first_channel = 0, bool fd = false);
 
-}  // namespace osteon::fw
+}  // namespace osteon

@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <span>
 
-namespace osteon::mocks {
+namespace osteon {
 
 struct MockCia406Config {
   std::uint8_t node_id = 1;
@@ -30,15 +30,15 @@ class MockCia406Node {
   // Frames due at now_ns (boot-up first, then heartbeats and PDOs), into out; returns how many.
   std::size_t poll(std::int64_t now_ns, std::span<CanFrame> out) noexcept;
 
-  [[nodiscard]] fw::NmtState state() const noexcept { return state_; }
+  [[nodiscard]] NmtState state() const noexcept { return state_; }
 
  private:
   MockCia406Config cfg_;
-  fw::NmtState state_ = fw::NmtState::bootup;
+  NmtState state_ = NmtState::bootup;
   bool booted_ = false;
   std::uint32_t position_ = 0;
   std::int64_t next_hb_ns_ = 0;
   std::int64_t next_pdo_ns_ = 0;
 };
 
-}  // namespace osteon::mocks
+}  // namespace osteon

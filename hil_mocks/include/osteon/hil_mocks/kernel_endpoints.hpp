@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace osteon::mocks {
+namespace osteon {
 
 // A virtual USB HID device through /dev/uhid. create() is a plug, destroy() an unplug.
 class UhidDevice {
@@ -62,4 +62,4 @@ class GpioSimChip {
   std::vector<int> pull_fds_;
 };
 
-}  // namespace osteon::mocks
+}  // namespace osteon

@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-namespace osteon::mocks {
+namespace osteon {
 
 // One joint's angle over time (radians, seconds):
 //   keys non-empty: linear interpolation of (t, angle) keys, held at the ends;
@@ -112,4 +112,4 @@ class MockMannequin {
   std::int64_t gpio_last_ns_ = 0;
 };
 
-}  // namespace osteon::mocks
+}  // namespace osteon
