@@ -69,10 +69,12 @@ if(OSTEON_BUILD_TESTS)
   target_compile_definitions(osteon_firmware_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Its own executable: it replaces the global operator new / delete.
   osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp
-    LIBS osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy LABELS unit)
+    LIBS osteon::bridge osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy
+         nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(osteon_mannequin_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   osteon_add_test(osteon_pipeline_alloc_tests SOURCES hil_mocks/pipeline_alloc_test.cpp support/alloc_guard.cpp
-    LIBS osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy LABELS unit)
+    LIBS osteon::bridge osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy
+         nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(osteon_pipeline_alloc_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(osteon_pipeline_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   osteon_add_test(osteon_firmware_bridge_alloc_tests SOURCES firmware_bridge/alloc_test.cpp support/alloc_guard.cpp

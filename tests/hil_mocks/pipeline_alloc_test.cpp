@@ -1,7 +1,9 @@
 // Allocation guard: every real-time entry point runs with a counting global operator new /
 // delete; any allocation inside the guarded region fails the test. (Works under ASan too:
-// replacing operator new is allowed, and malloc itself is left alone.)
-#include "mannequin_bench.hpp"
+// replacing operator new is allowed, and malloc itself is left alone.) Here: the library's
+// cycle (Pipeline::cycle: sources, decoders, remaps, step, snapshot) on the simulated mannequin
+// of each test config, through faults on every transport the config has.
+#include "simulated_pipeline.hpp"
 
 #include <atomic>
 #include <cstdlib>
@@ -9,29 +11,41 @@
 
 #include "../support/alloc_guard.hpp"
 
+#include <gtest/gtest.h>
+
 namespace {
 using Guard = osteon::test::AllocGuard;
+using osteon::test::Layout;
 
 TEST(AllocPipeline, MannequinToPoseOverCanHidAndGpioAllocatesNothing) {
-  for (auto transport : {osteon::test::Transport::can, osteon::test::Transport::canfd, osteon::test::Transport::hid}) {
-    osteon::test::MannequinBench b(transport, transport == osteon::test::Transport::can);
+  for (auto layout : {Layout::can_gpio, Layout::canfd, Layout::hid, Layout::mixed_gpio}) {
+    SCOPED_TRACE(osteon::test::config_file(layout));
+    osteon::test::SimulatedPipeline b(layout);
+    osteon::MockCanBus* bus = b.has("can") ? &b.bus() : nullptr;
+    osteon::MockHidDevice* hid = b.has("hid") ? &b.hid() : nullptr;
+    osteon::MockGpioLines* lines = b.has("gpio") ? &b.lines() : nullptr;
     b.cycle(1'000'000);  // warm-up outside the guard
     std::size_t allocations = 0;
+    std::uint64_t readings = 0;
     {
       Guard g;
       for (int ms = 2; ms < 20'000; ++ms) {
-        if (ms == 5000) b.bus.link().corrupt_next(3, 7);
-        if (ms == 6000) b.bus.link().drop_next(100);
-        if (ms == 7000) b.hid.unplug();
-        if (ms == 7200) b.hid.replug();
-        if (ms == 8000) b.bus.bus_off();
-        if (ms == 8200) b.bus.restart();
-        b.cycle(static_cast<std::int64_t>(ms) * 1'000'000);
+        const std::int64_t t = static_cast<std::int64_t>(ms) * 1'000'000;
+        if (bus != nullptr && ms == 5000) bus->link().corrupt_next(3, 7);
+        if (bus != nullptr && ms == 6000) bus->link().drop_next(100);
+        if (hid != nullptr && ms == 6500) hid->link().corrupt_next(3, 100);
+        if (hid != nullptr && ms == 7000) hid->unplug();
+        if (hid != nullptr && ms == 7200) hid->replug();
+        if (bus != nullptr && ms == 8000) bus->bus_off();
+        if (bus != nullptr && ms == 8200) bus->restart();
+        if (lines != nullptr && ms == 9000) lines->glitch(0, t - 500'000, 1000);
+        readings += b.cycle(t);
       }
       allocations = Guard::count();
     }
     EXPECT_EQ(allocations, 0u);
-    EXPECT_EQ(b.state->counters.cycles, 19'999u);
+    EXPECT_EQ(b.state().counters.cycles, 19'999u);
+    EXPECT_GT(readings, 19'000u * b.full_readings());  // it did decode, through the faults
   }
 }
 
