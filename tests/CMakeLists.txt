@@ -151,8 +151,8 @@ if(OSTEON_BUILD_TESTS)
   # The fault campaign (tests/faults): a bounded run in the unit suite, the program for long ones
   # (.ci/fault-campaign).
   add_library(osteon_fault_campaign STATIC faults/fault_campaign.cpp)
-  target_link_libraries(osteon_fault_campaign PUBLIC osteon::hil_mocks osteon::firmware_bridge osteon::rt_core
-    osteon::anatomy GTest::gtest)
+  target_link_libraries(osteon_fault_campaign PUBLIC osteon::bridge osteon::hil_mocks osteon::firmware_bridge
+    osteon::rt_core osteon::anatomy nlohmann_json::nlohmann_json GTest::gtest)
   target_compile_definitions(osteon_fault_campaign PUBLIC OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   osteon_target_warnings(osteon_fault_campaign)
   osteon_add_test(osteon_fault_campaign_tests SOURCES faults/fault_campaign_test.cpp LIBS osteon_fault_campaign LABELS unit)

@@ -37,38 +37,61 @@ struct Injection {
   bool masked = false;           // another fault withheld its frames: it could not show
 };
 
+struct IntegrityCounts {
+  std::uint64_t skipped = 0, corrupted = 0, repeated = 0;
+};
 struct Snapshot {
-  fw::CanDecoderCounters can;
-  fw::HidDecoderCounters hid;
-  fw::QuadratureCounters quad;
+  IntegrityCounts can, hid;
+  std::uint64_t hid_unknown_report = 0, quad_illegal = 0;
   MockFaultCounters bus, dev, lines;
   LinkCounters bus_link, dev_link;
 };
 
-Snapshot snap(const test::MannequinBench& b) {
+// The decoders' counters from the sources' stats_json() (as `osteon run --stats`), the mocks'
+// fault and link counters from the simulation; zero for a transport the layout does not have.
+Snapshot snap(test::SimulatedPipeline& b) {
   Snapshot s;
-  s.can = b.can->counters();
-  s.hid = b.hid_decoder->counters();
-  if (b.quad) s.quad = b.quad->counters();
-  s.bus = const_cast<test::MannequinBench&>(b).bus.link().fault_counters();
-  s.dev = const_cast<test::MannequinBench&>(b).hid.link().fault_counters();
-  s.lines = const_cast<test::MannequinBench&>(b).lines.link().fault_counters();
-  s.bus_link = b.bus.counters();
-  s.dev_link = b.hid.counters();
+  const auto integrity = [](const nlohmann::json& j) {
+    return IntegrityCounts{j.at("skipped").get<std::uint64_t>(), j.at("corrupted").get<std::uint64_t>(),
+                           j.at("repeated").get<std::uint64_t>()};
+  };
+  if (b.has("can")) {
+    s.can = integrity(b.can_stats());
+    s.bus = b.bus().link().fault_counters();
+    s.bus_link = b.bus().counters();
+  }
+  if (b.has("hid")) {
+    const auto h = b.hid_stats();
+    s.hid = integrity(h);
+    s.hid_unknown_report = h.at("unknown_report").get<std::uint64_t>();
+    s.dev = b.hid().link().fault_counters();
+    s.dev_link = b.hid().counters();
+  }
+  if (b.has("gpio")) {
+    s.quad_illegal = b.quad_stats().at("illegal").get<std::uint64_t>();
+    s.lines = b.lines().link().fault_counters();
+  }
   return s;
 }
 
+// The readings span of Pipeline::cycle (bridge/pipeline.hpp): a cycle that filled it may have
+// lost readings for want of room.
+constexpr std::size_t kPipelineReadings = 1024;
+
 // One run; returns "" when every check passed, else what failed.
-std::string run_one(std::vector<Injection>& inj, test::Transport transport, bool gpio, int cycles,
-                    CampaignResult& total) {
-  test::MannequinBench b(transport, gpio);
+std::string run_one(std::vector<Injection>& inj, test::Layout layout, int cycles, CampaignResult& total) {
+  test::SimulatedPipeline b(layout);
+  const SkeletonModel& model = b.model();
+  const PoseState& state = b.state();
+  const bool hid = b.has("hid");
   for (auto& j : inj)
     if (j.kind == Fault::out_of_range) {
-      j.channel = *b.model->channel_index(j.channel == 0 ? "knee_l" : "knee_r");
+      j.channel = b.channel(j.channel == 0 ? "knee_l" : "knee_r");
       j.value = 2048 + 4096 * 170 / 360;  // 170 deg: the knees stop at 150
     }
-  std::vector<double> rest_len(b.model->bone_count);
-  for (std::size_t i = 0; i < b.model->bone_count; ++i) rest_len[i] = glm::length(b.model->rest_local_position[i]);
+  const auto name = [&](std::size_t c) -> const std::string& { return model.channel_names[c]; };
+  std::vector<double> rest_len(model.bone_count);
+  for (std::size_t i = 0; i < model.bone_count; ++i) rest_len[i] = glm::length(model.rest_local_position[i]);
   int last_clear = 0;
   for (const auto& j : inj) last_clear = std::max(last_clear, j.end_ms);
   const int check_from = last_clear + 100;
@@ -81,82 +104,84 @@ std::string run_one(std::vector<Injection>& inj, test::Transport transport, bool
     for (auto& j : inj) {
       const bool on = ms == j.start_ms, off = ms == j.end_ms;
       switch (j.kind) {
-        case Fault::can_drop: if (on) b.bus.link().drop_next(static_cast<std::uint32_t>(j.amount)); break;
-        case Fault::can_corrupt: if (on) b.bus.link().corrupt_next(static_cast<std::uint32_t>(j.amount), static_cast<std::uint32_t>(j.value)); break;
-        case Fault::can_duplicate: if (on) b.bus.link().duplicate_next(static_cast<std::uint32_t>(j.amount)); break;
-        case Fault::can_freeze: if (on || off) b.bus.link().freeze(on); break;
-        case Fault::can_delay: if (on || off) b.bus.link().delay(on ? j.value * kMs / 10 : 0); break;
-        case Fault::bus_off: if (on) b.bus.bus_off(); if (off) b.bus.restart(); break;
-        case Fault::status_bits: if (on || off) b.mannequin->set_status(j.channel, on ? static_cast<std::uint8_t>(j.value) : 0); break;
-        case Fault::out_of_range: if (on || off) b.mannequin->force_count(j.channel, on ? j.value : -1); break;
-        case Fault::sensor_freeze: if (on || off) b.mannequin->freeze_joint(j.channel, on, static_cast<double>(t) * 1e-9); break;
-        case Fault::hid_unplug: if (on) b.hid.unplug(); if (off) b.hid.replug(); break;
-        case Fault::hid_corrupt: if (on) b.hid.link().corrupt_next(static_cast<std::uint32_t>(j.amount), static_cast<std::uint32_t>(j.value)); break;
-        case Fault::hid_drop: if (on) b.hid.link().drop_next(static_cast<std::uint32_t>(j.amount)); break;
+        case Fault::can_drop: if (on) b.bus().link().drop_next(static_cast<std::uint32_t>(j.amount)); break;
+        case Fault::can_corrupt: if (on) b.bus().link().corrupt_next(static_cast<std::uint32_t>(j.amount), static_cast<std::uint32_t>(j.value)); break;
+        case Fault::can_duplicate: if (on) b.bus().link().duplicate_next(static_cast<std::uint32_t>(j.amount)); break;
+        case Fault::can_freeze: if (on || off) b.bus().link().freeze(on); break;
+        case Fault::can_delay: if (on || off) b.bus().link().delay(on ? j.value * kMs / 10 : 0); break;
+        case Fault::bus_off: if (on) b.bus().bus_off(); if (off) b.bus().restart(); break;
+        case Fault::status_bits: if (on || off) b.sim().set_status(name(j.channel), on ? static_cast<std::uint8_t>(j.value) : 0); break;
+        case Fault::out_of_range: if (on || off) b.sim().force_count(name(j.channel), on ? j.value : -1); break;
+        case Fault::sensor_freeze: if (on || off) b.sim().freeze_joint(name(j.channel), on, t); break;
+        case Fault::hid_unplug: if (on) b.hid().unplug(); if (off) b.hid().replug(); break;
+        case Fault::hid_corrupt: if (on) b.hid().link().corrupt_next(static_cast<std::uint32_t>(j.amount), static_cast<std::uint32_t>(j.value)); break;
+        case Fault::hid_drop: if (on) b.hid().link().drop_next(static_cast<std::uint32_t>(j.amount)); break;
         case Fault::quad_glitch:
           if (ms >= j.start_ms && ms < j.start_ms + j.amount)
-            b.lines.glitch(static_cast<std::uint16_t>(j.value), t - kMs + 123, 500);
+            b.lines().glitch(static_cast<std::uint16_t>(j.value), t - kMs + 123, 500);
           break;
         case Fault::quad_illegal:
           if (ms >= j.start_ms && ms < j.start_ms + j.amount) {
             const std::int64_t at = t - kMs + 311;
-            b.lines.set_level(0, !b.lines.level(0), at);
-            b.lines.set_level(1, !b.lines.level(1), at);
-            b.lines.set_level(0, !b.lines.level(0), at + 1000);
-            b.lines.set_level(1, !b.lines.level(1), at + 1000);
+            b.lines().set_level(0, !b.lines().level(0), at);
+            b.lines().set_level(1, !b.lines().level(1), at);
+            b.lines().set_level(0, !b.lines().level(0), at + 1000);
+            b.lines().set_level(1, !b.lines().level(1), at + 1000);
           }
           break;
       }
     }
     const auto w0 = std::chrono::steady_clock::now();
-    b.cycle(t);
+    const std::size_t readings = b.cycle(t);
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - w0).count();
     total.worst_cycle_us = std::max(total.worst_cycle_us, us);
     ++total.cycles;
+    if (readings >= kPipelineReadings) return "reading span full at " + std::to_string(ms) + " ms";
     // Rigid and finite, every cycle.
-    for (std::size_t i = 0; i < b.model->bone_count; ++i) {
-      const auto& p = b.state->bones[i];
+    for (std::size_t i = 0; i < model.bone_count; ++i) {
+      const auto& p = state.bones[i];
       for (int k = 0; k < 3; ++k)
         if (!std::isfinite(p.position[k])) return "pose not finite at " + std::to_string(ms) + " ms";
       if (std::abs(glm::length(p.orientation) - 1.0) > 1e-9) return "orientation not unit at " + std::to_string(ms) + " ms";
-      const int parent = b.model->parent[i];
+      const int parent = model.parent[i];
       if (parent >= 0) {
-        const double len = glm::length(p.position - b.state->bones[static_cast<std::size_t>(parent)].position);
+        const double len = glm::length(p.position - state.bones[static_cast<std::size_t>(parent)].position);
         if (std::abs(len - rest_len[i]) > 1e-9) return "bone length changed at " + std::to_string(ms) + " ms";
       }
     }
     // What the mannequin faults must cause while they are on.
     // (Observed until 40 ms after the end: a delayed link delivers them late; a fault whose
     // frames all fell into an outage (bus-off, unplug) cannot show and is not expected to.)
-    const bool link_up = transport == test::Transport::hid ? b.hid.state() == LinkState::up : b.bus.state() == LinkState::up;
+    const bool link_up = hid ? b.hid().state() == LinkState::up : b.bus().state() == LinkState::up;
     for (auto& j : inj) {
       if (ms >= j.start_ms && ms < j.end_ms && link_up) j.delivered = true;
       if (ms < j.start_ms + 2 || ms >= j.end_ms + 40) continue;
-      if (j.kind == Fault::status_bits && b.state->counters.faulted_channels > 0) j.seen = true;
-      if (j.kind == Fault::out_of_range && b.state->counters.clamped_dofs > 0) j.seen = true;
+      if (j.kind == Fault::status_bits && state.counters.faulted_channels > 0) j.seen = true;
+      if (j.kind == Fault::out_of_range && state.counters.clamped_dofs > 0) j.seen = true;
       if (ms >= j.end_ms) continue;
       if ((j.kind == Fault::bus_off || j.kind == Fault::hid_unplug) && j.end_ms - j.start_ms > 60 &&
-          ms > j.start_ms + 55 && b.state->counters.stale_channels == 0)
+          ms > j.start_ms + 55 && state.counters.stale_channels == 0)
         return std::string(fault_name(j.kind)) + ": channels not stale 55 ms into the outage";
     }
     // Recovered: the scripted motion within the resolution.
     if (ms >= check_from) {
-      for (std::size_t c = 0; c < b.model->channel_count; ++c) {
-        const auto& cs = b.state->channels[c];
-        if (!cs.seen || t - cs.last_ns > 5 * kMs) return "channel " + b.names[c] + " not fresh after recovery at " + std::to_string(ms) + " ms";
+      if (readings != b.full_readings())
+        return std::to_string(readings) + " readings after recovery at " + std::to_string(ms) + " ms, expected " +
+               std::to_string(b.full_readings());
+      for (std::size_t c = 0; c < model.channel_count; ++c) {
+        const auto& cs = state.channels[c];
+        if (!cs.seen || t - cs.last_ns > 5 * kMs) return "channel " + name(c) + " not fresh after recovery at " + std::to_string(ms) + " ms";
         const double dev = std::abs(b.decoded(c) - b.script(c, cs.last_ns)) / b.resolution(c);
         if (dev > worst_dev) {
           worst_dev = dev;
-          worst_channel = b.names[c];
+          worst_channel = name(c);
         }
       }
     }
   }
   if (worst_dev > 0.5 + 1e-9)
     return "not recovered: " + worst_channel + " off by " + std::to_string(worst_dev) + " encoder steps";
-  if (b.last_status != StepStatus::ok) return "status not ok at the end";
-  // Bounded work: no reading was ever lost for want of room in the cycle's span.
-  if (b.can->counters().output_full != 0 || b.hid_decoder->counters().output_full != 0) return "output span overflowed";
+  if (b.last_status() != StepStatus::ok) return "status not ok at the end";
   // Counted. In a combination, a fault whose frames another fault withheld or replaced at the
   // same time (bus-off, unplug, a frozen link, drops, corruption) may never show: it is counted
   // as masked, not as a failure. Alone, every fault must show, and exactly where it can.
@@ -183,28 +208,28 @@ std::string run_one(std::vector<Injection>& inj, test::Transport transport, bool
     bool exact = false;
     switch (j.kind) {
       case Fault::can_drop:
-        got = a.can.integrity.skipped - before.can.integrity.skipped;
+        got = a.can.skipped - before.can.skipped;
         want = static_cast<std::uint64_t>(j.amount), exact = alone;
         if (a.bus.dropped - before.bus.dropped != want) return "can_drop: the mock dropped " + std::to_string(a.bus.dropped - before.bus.dropped);
         break;
       case Fault::can_corrupt:
-        got = a.can.integrity.corrupted - before.can.integrity.corrupted;
+        got = a.can.corrupted - before.can.corrupted;
         want = static_cast<std::uint64_t>(j.amount), exact = alone;
         break;
       case Fault::can_duplicate:
-        got = a.can.integrity.repeated - before.can.integrity.repeated;
+        got = a.can.repeated - before.can.repeated;
         want = static_cast<std::uint64_t>(j.amount), exact = alone;
         break;
-      case Fault::can_freeze: got = a.can.integrity.repeated - before.can.integrity.repeated; break;
+      case Fault::can_freeze: got = a.can.repeated - before.can.repeated; break;
       case Fault::can_delay: got = a.bus.delayed - before.bus.delayed; break;
       case Fault::bus_off: got = a.bus_link.errors - before.bus_link.errors; break;
       case Fault::hid_unplug: got = a.dev_link.reconnects - before.dev_link.reconnects; break;
       case Fault::hid_corrupt:  // a flip in the report id byte makes it an unknown report
-        got = (a.hid.integrity.corrupted - before.hid.integrity.corrupted) + (a.hid.unknown_report - before.hid.unknown_report);
+        got = (a.hid.corrupted - before.hid.corrupted) + (a.hid_unknown_report - before.hid_unknown_report);
         want = static_cast<std::uint64_t>(j.amount), exact = alone;
         break;
       case Fault::hid_drop:
-        got = a.hid.integrity.skipped - before.hid.integrity.skipped;
+        got = a.hid.skipped - before.hid.skipped;
         want = static_cast<std::uint64_t>(j.amount), exact = alone;
         break;
       case Fault::quad_glitch:
@@ -212,7 +237,7 @@ std::string run_one(std::vector<Injection>& inj, test::Transport transport, bool
         want = static_cast<std::uint64_t>(j.amount), exact = true;
         break;
       case Fault::quad_illegal:
-        got = a.quad.illegal - before.quad.illegal;
+        got = a.quad_illegal - before.quad_illegal;
         want = 2u * static_cast<std::uint64_t>(j.amount), exact = true;
         break;
       case Fault::status_bits:
@@ -263,7 +288,6 @@ CampaignResult run_campaign(const CampaignOptions& o) {
   const int latest_end = std::max(300, o.cycles - 250);  // leaves 100 ms settling + 150 ms checked
   for (const auto& kinds : plan) {
     const bool hid = std::any_of(kinds.begin(), kinds.end(), is_hid);
-    const bool gpio = !hid;
     std::vector<Injection> inj;
     for (Fault f : kinds) {
       Injection j;
@@ -285,12 +309,12 @@ CampaignResult run_campaign(const CampaignOptions& o) {
       }
       inj.push_back(j);
     }
-    const auto transport = hid ? test::Transport::hid : test::Transport::can;
+    const auto layout = hid ? test::Layout::hid : test::Layout::can_gpio;
     std::string why;
     for (auto& j : inj)
       if (j.kind == Fault::out_of_range) j.channel = static_cast<std::size_t>(rng.range(0, 1));  // knee_l, knee_r
     try {
-      why = run_one(inj, transport, gpio, o.cycles, r);
+      why = run_one(inj, layout, o.cycles, r);
     } catch (const std::exception& e) {
       why = std::string("exception: ") + e.what();
     }

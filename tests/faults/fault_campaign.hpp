@@ -1,21 +1,25 @@
 #pragma once
-// The fault campaign: the mock mannequin (tests/hil_mocks/mannequin_bench.hpp: mock mannequin ->
-// mock transports -> decoders -> step) driven through every injected fault of the mock
+// The fault campaign: the library's pipeline (osteon::bridge::Pipeline::cycle: sources, decoders,
+// step) built from the test mannequin configs (tests/data/mannequins: CAN + a GPIO quadrature
+// elbow, or HID), its transports simulated by hil_mocks' SimulatedMannequin
+// (tests/hil_mocks/simulated_pipeline.hpp), driven through every injected fault of the mock
 // transports and the mock mannequin, alone and in combinations, at seeded random times, for a
 // fixed number of 1 kHz cycles per run. After each run it checks:
 //   alive       the run completed (no crash, no exception, step never failed)
 //   bounded     every cycle handled a bounded number of items (at most one receive() span of
-//               frames / reports and one of edges) and no reading was lost for want of room
-//               (decoders' output_full == 0): a fault never makes a cycle do unbounded work
+//               frames / reports and one of edges: the sources' own spans) and no reading was
+//               lost for want of room (no cycle filled the pipeline's reading span): a fault
+//               never makes a cycle do unbounded work
 //   counted     every injected fault shows in the counter that should see it (exactly, when
 //               alone: e.g. CRC failures == frames corrupted; at least once in combinations,
 //               unless another fault withheld its frames at the same time: "masked")
 //   rigid       every cycle's pose finite, orientations unit, bone lengths constant (1e-9)
 //   recovered   100 ms after the last fault cleared, every channel matches the scripted motion
-//               within the encoder's resolution (0.5 counts: rounding) until the end
+//               within the encoder's resolution (0.5 counts: rounding) and every transport
+//               brings all its readings, every cycle until the end
 // Wall time per cycle is measured and reported, not asserted (emulators and shared machines
 // make it noise); what is asserted is deterministic.
-#include "../hil_mocks/mannequin_bench.hpp"
+#include "../hil_mocks/simulated_pipeline.hpp"
 
 #include <chrono>
 #include <cstdint>
