@@ -21,6 +21,10 @@ using osteon::test::Layout;
 using osteon::test::SimulatedPipeline;
 constexpr std::int64_t kMs = 1'000'000;
 
+// The parameter of the parameterized tests, as before the port (it is part of their ctest names):
+// the transport; which test mannequin it means is each suite's (with or without the GPIO elbow).
+enum class Transport { can, canfd, hid, mixed };
+
 // What cycles [from, to) ms brought: the worst |decoded - script| / resolution over channels
 // that were fresh at that cycle (lag_ns: how late values arrive, their timestamp being the
 // arrival), and the readings that arrived, against one per channel of every transport whose
@@ -79,10 +83,11 @@ void expect_pose_finite_and_rigid(const SimulatedPipeline& b) {
 
 std::uint64_t u(const nlohmann::json& j, const char* key) { return j.at(key).get<std::uint64_t>(); }
 
-class MannequinEndToEnd : public ::testing::TestWithParam<Layout> {};
+class MannequinEndToEnd : public ::testing::TestWithParam<Transport> {};
 
 TEST_P(MannequinEndToEnd, ScriptedMotionComesBackWithinTheEncoderResolution) {
-  SimulatedPipeline b(GetParam());
+  // Classic CAN with the elbow on GPIO quadrature, CAN FD, HID.
+  SimulatedPipeline b(GetParam() == Transport::can ? Layout::can_gpio : GetParam() == Transport::canfd ? Layout::canfd : Layout::hid);
   EXPECT_TRUE(recovered(run(b, 1, 3001)));  // 3 s of walking at 1 kHz, every reading in
   EXPECT_EQ(b.last_status(), osteon::StepStatus::ok);
   // The joints, not just the channels: the shin's knee DOF follows the knee script.
@@ -91,13 +96,13 @@ TEST_P(MannequinEndToEnd, ScriptedMotionComesBackWithinTheEncoderResolution) {
   const auto& j = m.joints[static_cast<std::size_t>(m.joint_of_bone[*m.bone_index("shin_l")])];
   EXPECT_NEAR(b.state().dof[j.first_dof], b.script(knee, 3000 * kMs), b.resolution(knee));
   expect_pose_finite_and_rigid(b);
-  if (GetParam() == Layout::hid) {
+  if (GetParam() == Transport::hid) {
     EXPECT_EQ(u(b.hid_stats(), "accepted"), 3000u);
   } else {
     const auto c = b.can_stats();
     EXPECT_EQ(u(c, "unknown_id"), 0u);
     EXPECT_EQ(u(c, "corrupted") + u(c, "repeated") + u(c, "skipped"), 0u);
-    EXPECT_EQ(u(c, "decoded"), GetParam() == Layout::canfd ? 3000u : 3000u * 8u);
+    EXPECT_EQ(u(c, "decoded"), GetParam() == Transport::canfd ? 3000u : 3000u * 8u);
   }
   if (b.has("gpio")) {
     const auto q = b.quad_stats();
@@ -107,10 +112,10 @@ TEST_P(MannequinEndToEnd, ScriptedMotionComesBackWithinTheEncoderResolution) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Can, MannequinEndToEnd, ::testing::Values(Layout::can_gpio, Layout::canfd, Layout::hid),
+INSTANTIATE_TEST_SUITE_P(Can, MannequinEndToEnd, ::testing::Values(Transport::can, Transport::canfd, Transport::hid),
                          [](const auto& p) {
-                           return p.param == Layout::can_gpio ? std::string("ClassicCanAndGpio")
-                                                              : (p.param == Layout::canfd ? std::string("CanFd") : std::string("Hid"));
+                           return p.param == Transport::can ? std::string("ClassicCanAndGpio")
+                                                            : (p.param == Transport::canfd ? std::string("CanFd") : std::string("Hid"));
                          });
 
 TEST(MannequinFaultsCan, DroppedFramesAreCountedAndGoStaleOnlyPastTheTimeout) {
@@ -259,9 +264,9 @@ namespace {
 
 // CAN: unrelated traffic on the same bus (a classic id, an extended id whose low 11 bits are a
 // mannequin id, a CAN FD frame) in every cycle, as cangen makes in the VM.
-class HilScenarioCan : public ::testing::TestWithParam<Layout> {};
+class HilScenarioCan : public ::testing::TestWithParam<Transport> {};
 TEST_P(HilScenarioCan, UnrelatedTrafficNeitherLosesNorMisdecodesTheMannequinsFrames) {
-  SimulatedPipeline b(GetParam());
+  SimulatedPipeline b(GetParam() == Transport::canfd ? Layout::canfd : Layout::can);
   RunResult all;
   std::uint64_t flood = 0;
   for (int ms = 1; ms < 1001; ++ms) {
@@ -286,12 +291,12 @@ TEST_P(HilScenarioCan, UnrelatedTrafficNeitherLosesNorMisdecodesTheMannequinsFra
   EXPECT_EQ(flood, 3000u);
   EXPECT_TRUE(recovered(all));  // exact, and not one of the mannequin's readings lost
   const auto c = b.can_stats();
-  EXPECT_EQ(u(c, "decoded"), GetParam() == Layout::canfd ? 1000u : 8000u);
+  EXPECT_EQ(u(c, "decoded"), GetParam() == Transport::canfd ? 1000u : 8000u);
   EXPECT_EQ(u(c, "unknown_id") + u(c, "short_frames"), flood);
   EXPECT_EQ(u(c, "corrupted") + u(c, "repeated") + u(c, "skipped"), 0u);
   EXPECT_EQ(b.last_status(), osteon::StepStatus::ok);
 }
-INSTANTIATE_TEST_SUITE_P(ClassicAndFd, HilScenarioCan, ::testing::Values(Layout::can, Layout::canfd));
+INSTANTIATE_TEST_SUITE_P(ClassicAndFd, HilScenarioCan, ::testing::Values(Transport::can, Transport::canfd));
 
 // CAN: the interface goes down and up mid-run: reported, stale joints held (hold) or returned to
 // neutral (neutral) per policy, and back.
