@@ -158,6 +158,10 @@ std::size_t Pipeline::cycle(std::int64_t wake_ns) noexcept {
   return run_cycle(m_, *state_, readings_, wake_ns, sinks_, recorder_.get());
 }
 
+void Pipeline::wait_for_outputs() {
+  for (auto* s : sinks_) s->wait_for_room();
+}
+
 bool Pipeline::latest(CycleSnapshot& out) noexcept {
   std::lock_guard lock(latest_mutex_);  // readers only: the cycle never waits on it
   latest_->take();

@@ -67,8 +67,13 @@ int main(int argc, char** argv) {
       if (p.latest(*snapshot))
         std::fprintf(stderr, "osteon-embed-example: cycle %llu\n", static_cast<unsigned long long>(snapshot->seq));
   } else {
-    const std::int64_t t0 = 1'000'000'000;  // the host's clock: simulated, 1 kHz
-    for (std::int64_t k = 0; k < cycles; ++k) p.cycle(t0 + k * 1'000'000);
+    // The host's clock: simulated, 1 kHz, faster than real time: wait for the outputs' room so
+    // that every cycle's pose line is written (a real-time host would not wait).
+    const std::int64_t t0 = 1'000'000'000;
+    for (std::int64_t k = 0; k < cycles; ++k) {
+      p.wait_for_outputs();
+      p.cycle(t0 + k * 1'000'000);
+    }
   }
   p.stop();  // the pose-lines output writes what is queued
   if (!p.latest(*snapshot)) {

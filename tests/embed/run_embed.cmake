@@ -32,7 +32,7 @@ if(rc)
   message(FATAL_ERROR "osteon-embed-example (own thread) failed: ${rc}")
 endif()
 # Without --poses: pose lines on stdout.
-execute_process(COMMAND ${exe} --cycles 50 RESULT_VARIABLE rc OUTPUT_FILE ${WORK_DIR}/stdout.jsonl ERROR_QUIET)
+execute_process(COMMAND ${exe} --cycles 400 RESULT_VARIABLE rc OUTPUT_FILE ${WORK_DIR}/stdout.jsonl ERROR_QUIET)
 if(rc)
   message(FATAL_ERROR "osteon-embed-example (stdout) failed: ${rc}")
 endif()
@@ -42,7 +42,7 @@ if(rc)
   message(FATAL_ERROR "osteon frames --builtin failed: ${rc}")
 endif()
 execute_process(COMMAND ${PYTHON} ${CHECK} ${WORK_DIR}/frames.json
-    ${WORK_DIR}/host-loop.jsonl:2000 ${WORK_DIR}/own-thread.jsonl:500 ${WORK_DIR}/stdout.jsonl:50
+    ${WORK_DIR}/host-loop.jsonl:2000 ${WORK_DIR}/own-thread.jsonl:500 ${WORK_DIR}/stdout.jsonl:400
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 message(STATUS "check_poses: ${out}${err}")
 if(rc)

@@ -1,11 +1,11 @@
-// The mannequin config (apps/osteon/bridge.hpp parse_mannequin, as `osteon check` reads it:
+// The mannequin config (osteon/bridge/bridge.hpp parse_mannequin, as `osteon check` reads it:
 // devices not opened) on arbitrary text. Relative paths resolve in a scratch folder holding
 // the reference DBC and HID map (mannequin.dbc, hid.toml). Whatever loads must give a model
 // with finite rest geometry and at least one transport. Inputs naming /dev, /proc or /sys are
 // skipped: reading /dev/zero as a DBC is a user's choice, not a parser bug.
 #include "fuzz_common.hpp"
 
-#include <bridge.hpp>
+#include <osteon/bridge/bridge.hpp>
 
 #include <cmath>
 #include <filesystem>

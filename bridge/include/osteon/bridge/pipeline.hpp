@@ -66,6 +66,11 @@ class Pipeline {
   // Polls every source at `wake_ns` (CLOCK_MONOTONIC, or the host's simulated time), steps,
   // publishes to the outputs and the snapshot. noexcept, no allocation. Returns the readings.
   std::size_t cycle(std::int64_t wake_ns) noexcept;
+  // Not real-time: waits (at most about 2 s per output) until every queueing output has room
+  // for the next cycle's frame, as a replay does. For a host that runs cycles faster than real
+  // time (an offline simulation) and wants every frame written; a real-time host never calls it
+  // (a full output queue drops the frame and counts it).
+  void wait_for_outputs();
 
   // ---- from any thread ----
   // The newest snapshot into `out`; false when no cycle ran yet. Copies under a reader-side
