@@ -1,5 +1,7 @@
 #include "osteon/hil_mocks/mock_transports.hpp"
 
+#include <osteon/rt_core/clock.hpp>
+
 #include <algorithm>
 #include <ctime>
 
@@ -51,11 +53,7 @@ bool freeze_item(const HidReport& last, bool have_last, HidReport& item) noexcep
 }
 bool freeze_item(const GpioEdge&, bool, GpioEdge&) noexcept { return false; }  // a stuck line has no edges
 
-std::int64_t monotonic_now() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+std::int64_t monotonic_now() noexcept { return monotonic_ns(); }
 
 }  // namespace
 

@@ -1,4 +1,5 @@
 // The osteon executable: `osteon frames` output contract, exit codes and messages.
+#include <osteon/rt_core/clock.hpp>
 #include "../anatomy/test_util.hpp"
 
 #include <nlohmann/json.hpp>
@@ -346,11 +347,7 @@ print(n, " ".join("%X" % i for i in sorted(ids)))
   EXPECT_EQ(out, std::to_string(frames) + " 100 101 102 103 104 105 106 107\n");
 }
 
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using osteon::monotonic_ns;
 
 TEST(CliRecord, SigkillLosesAtMostTheLastSecond) {
   osteon::test::TempDir dir;
