@@ -54,6 +54,12 @@ foreach(f usr/bin/osteon
           usr/include/osteon/anatomy/frames.hpp
           usr/include/osteon/drivers/transport.hpp
           usr/lib/libosteon_rt_core.a
+          usr/include/osteon/bridge/pipeline.hpp
+          usr/include/osteon/bridge/snapshot.hpp
+          usr/lib/libosteon_bridge.a
+          usr/include/osteon/hil_mocks/mock_mannequin_transports.hpp
+          usr/lib/libosteon_hil_mocks.a
+          usr/share/osteon/examples/embed/CMakeLists.txt
           usr/lib/cmake/osteon/osteonConfig.cmake
           usr/lib/cmake/osteon/osteonConfigVersion.cmake
           usr/lib/cmake/osteon/osteonTargets.cmake
