@@ -130,9 +130,16 @@ TEST(Cli, UsageErrorsExitTwo) {
   EXPECT_EQ(run("--help", dir).status, 0);
 }
 
+// One read of the whole file (not byte by byte: under ThreadSanitizer on a loaded machine a
+// byte-wise read of the SIGHUP test's tens of MB of pose lines took minutes per call).
 std::string read_file(const std::filesystem::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), {}};
+  std::ifstream f(p, std::ios::binary | std::ios::ate);
+  if (!f) return {};
+  std::string s(static_cast<std::size_t>(f.tellg()), '\0');
+  f.seekg(0);
+  f.read(s.data(), static_cast<std::streamsize>(s.size()));
+  s.resize(static_cast<std::size_t>(f.gcount()));
+  return s;
 }
 
 TEST(Cli, ExportWritesAGlbWithAndWithoutPoses) {
@@ -286,13 +293,12 @@ TEST(CliBridge, DemoWritesOnePoseLinePerCycle) {
 // ---- record and replay through the executable ----
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
+std::string slurp(const std::filesystem::path& p) { return read_file(p); }
 std::size_t count_lines(const std::filesystem::path& p) {
   const std::string s = slurp(p);
-  return static_cast<std::size_t>(std::count(s.begin(), s.end(), '\n'));
+  std::size_t n = 0;  // memchr: one range check under ThreadSanitizer, not one per byte
+  for (const char* c = s.data(); (c = static_cast<const char*>(std::memchr(c, '\n', static_cast<std::size_t>(s.data() + s.size() - c)))) != nullptr; ++c) ++n;
+  return n;
 }
 std::string demo_config() { return (std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml").string(); }
 
