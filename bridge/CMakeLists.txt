@@ -29,3 +29,8 @@ osteon_target_warnings(osteon_bridge)
 install(TARGETS osteon_bridge EXPORT osteonTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# A relative `rig = "PATH"` is looked for in the config's folder, then in the installed examples,
+# then in the source tree's examples/ (a build).
+target_compile_definitions(osteon_bridge PRIVATE
+  OSTEON_INSTALLED_EXAMPLES="${CMAKE_INSTALL_FULL_DATADIR}/osteon/examples"
+  OSTEON_SOURCE_EXAMPLES="${PROJECT_SOURCE_DIR}/examples")

@@ -242,7 +242,8 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
              m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
   for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
-  if (auto ok = p->add_outputs(a.outputs); !ok) return report(ok.error());
+  // The config's [outputs.*], each replaced by its flag when given.
+  if (auto ok = p->add_outputs(m.outputs.merged_over(a.outputs)); !ok) return report(ok.error());
   for (const auto& o : p->outputs()->outputs())
     fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
   if (!a.record.empty()) {
@@ -329,7 +330,7 @@ int run_replay_cmd(const std::string& dir, const std::string& config, double spe
   auto m = osteon::load_mannequin(config, *factory);
   if (!m) return report(m.error());
   auto state = std::make_unique<osteon::PoseState>(*m->model);
-  auto sink = osteon::OutputsSink::create(a.outputs, *m->model);
+  auto sink = osteon::OutputsSink::create(m->outputs.merged_over(a.outputs), *m->model);
   if (!sink) return report(sink.error());
   osteon::PoseSink* sinks[] = {sink->get()};
   std::signal(SIGINT, on_signal);
@@ -432,6 +433,8 @@ int main(int argc, char** argv) {
   bench->add_option("--svg", bench_svg, "draw the latency histogram (both loops) to FILE");
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
+  bool check_print = false;
+  check->add_flag("--print", check_print, "write the resolved config (includes, defaults, overrides applied) as TOML");
   bool zero = false;
   double settle = 0.3;
   auto* calibrate = app.add_subcommand("calibrate", "capture calibration from the mannequin");
@@ -490,8 +493,20 @@ int main(int argc, char** argv) {
     }
     if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
     if (*check) {
-      auto m = osteon::load_mannequin(config, false);
-      if (!m) return report(m.error());
+      // Every error in one run; every override of an included rig listed.
+      osteon::ConfigReport rep;
+      auto m = osteon::load_mannequin(config, rep, false);
+      if (!check_print || !m)
+        for (const auto& o : rep.overrides) fmt::print("override: {} ({}:{})\n", o.what, o.file, o.line);
+      if (!m) {
+        for (const auto& e : rep.errors) fmt::print(stderr, "osteon: {}\n", e.message);
+        if (rep.errors.size() > 1) fmt::print(stderr, "osteon: {}: {} errors\n", config, rep.errors.size());
+        return kBadInput;
+      }
+      if (check_print) {
+        fmt::print("{}", rep.resolved);
+        return 0;
+      }
       fmt::print("{}: ok: {} bones, {} channels, {} joints\n", config, m->model->bone_count, m->model->channel_count,
                  m->model->joint_count);
       return 0;

@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -275,8 +276,16 @@ class ReplayTransports final : public TransportFactory {
 struct Ctx {
   const std::string& source;
   const std::filesystem::path& base;
+  [[nodiscard]] Error error(const toml::node* n, std::string_view key, std::string_view msg) const {
+    Error e{ErrorKind::invalid, {}};
+    e.file = source;
+    e.line = n != nullptr ? static_cast<std::size_t>(n->source().begin.line) : 0u;
+    e.key = std::string(key);
+    e.message = fmt::format("{}:{}: key '{}': {}", source, e.line, key, msg);
+    return e;
+  }
   [[nodiscard]] std::unexpected<Error> err(const toml::node* n, std::string_view key, std::string_view msg) const {
-    return fail(ErrorKind::invalid, fmt::format("{}:{}: key '{}': {}", source, n ? n->source().begin.line : 0u, key, msg));
+    return std::unexpected(error(n, key, msg));
   }
   [[nodiscard]] std::filesystem::path path(const std::string& p) const {
     return std::filesystem::path(p).is_absolute() ? std::filesystem::path(p) : base / p;
@@ -511,62 +520,186 @@ Result<std::unique_ptr<CanTransport>> TransportFactory::mock(std::size_t index, 
 
 std::unique_ptr<TransportFactory> device_transports() { return std::make_unique<DeviceTransports>(); }
 
+std::vector<std::filesystem::path> rig_search_dirs() {
+  std::vector<std::filesystem::path> dirs;
+#ifdef OSTEON_INSTALLED_EXAMPLES
+  dirs.emplace_back(OSTEON_INSTALLED_EXAMPLES);
+#endif
+#ifdef OSTEON_SOURCE_EXAMPLES
+  dirs.emplace_back(OSTEON_SOURCE_EXAMPLES);
+#endif
+  return dirs;
+}
+
+namespace {
+
+Result<std::uint16_t> port_value(const toml::node* n, const Ctx& c, std::string_view key) {
+  const auto v = n != nullptr ? n->value<std::int64_t>() : std::nullopt;
+  if (!v || *v < 1 || *v > 65535) return c.err(n, key, "must be a port number 1..65535");
+  return static_cast<std::uint16_t>(*v);
+}
+
+// [outputs.poses|udp|igtl|shm] -> the flags' strings; every error to `errors`.
+OutputFlags parse_outputs(const toml::table& doc, const Ctx& c, std::vector<Error>& errors) {
+  OutputFlags f;
+  const toml::node* on = doc.get("outputs");
+  if (on == nullptr) return f;
+  const toml::table* ot = on->as_table();
+  if (ot == nullptr) {
+    errors.push_back(c.error(on, "outputs", "must be a table: [outputs.poses], [outputs.udp], [outputs.igtl], [outputs.shm]"));
+    return f;
+  }
+  auto str = [&](const toml::table& t, std::string_view key, std::string_view full, bool required) -> std::optional<std::string> {
+    const toml::node* n = t.get(key);
+    if (n == nullptr) {
+      if (required) errors.push_back(c.error(&t, full, "missing"));
+      return std::nullopt;
+    }
+    auto v = n->value<std::string>();
+    if (!v || v->empty()) errors.push_back(c.error(n, full, "must be a non-empty string"));
+    return v && !v->empty() ? v : std::nullopt;
+  };
+  for (const auto& [k, v] : *ot) {
+    const std::string name(k.str());
+    const std::string key = "outputs." + name;
+    const toml::table* t = v.as_table();
+    if (t == nullptr) {
+      errors.push_back(c.error(&v, key, "must be a table ([" + key + "])"));
+      continue;
+    }
+    if (name == "poses") {
+      if (auto p = str(*t, "path", key + ".path", true)) f.poses = c.path(*p).string();
+    } else if (name == "shm") {
+      if (auto p = str(*t, "name", key + ".name", true)) f.shm = *p;
+    } else if (name == "udp" || name == "igtl") {
+      std::string& out = name == "udp" ? f.udp : f.igtl;
+      if (t->get("address") != nullptr) {
+        if (auto a = str(*t, "address", key + ".address", true)) {
+          const auto colon = a->rfind(':');
+          if (name == "udp" && (colon == std::string::npos || colon == 0))
+            errors.push_back(c.error(t->get("address"), key + ".address", "must be \"HOST:PORT\""));
+          else {
+            const std::string port = colon == std::string::npos ? *a : a->substr(colon + 1);
+            unsigned pv = 0;
+            auto [ptr, ec] = std::from_chars(port.data(), port.data() + port.size(), pv);
+            if (ec != std::errc() || ptr != port.data() + port.size() || pv < 1 || pv > 65535)
+              errors.push_back(c.error(t->get("address"), key + ".address", "the port must be a number 1..65535"));
+            else
+              out = *a;
+          }
+        }
+      } else {
+        auto host = name == "udp" ? str(*t, "host", key + ".host", true) : str(*t, "host", key + ".host", false);
+        auto port = port_value(t->get("port"), c, key + ".port");
+        if (!port) {
+          errors.push_back(t->get("port") == nullptr ? c.error(t, key + ".port", "missing") : port.error());
+          continue;
+        }
+        if (name == "udp" && !host) continue;
+        out = host ? fmt::format("{}:{}", *host, *port) : fmt::format("{}", *port);
+      }
+    } else {
+      errors.push_back(c.error(&v, key, "unknown output: [outputs.poses], [outputs.udp], [outputs.igtl] or [outputs.shm]"));
+    }
+  }
+  return f;
+}
+
+// The resolved config: this file without its rig keys, then the resolved rig.
+std::string resolved_config(const toml::table& doc, const RigParse& rig, const ConfigReport& rep) {
+  toml::table out = doc;
+  for (const char* k : {"rig", "channel_defaults", "channel_templates", "channels", "joints"}) out.erase(k);
+  std::ostringstream ss;
+  ss << "# resolved by osteon check --print";
+  for (const auto& o : rep.overrides) ss << fmt::format("\n# override: {} ({}:{})", o.what, o.file, o.line);
+  ss << "\n" << toml::toml_formatter(out) << "\n\n" << rig.resolved_toml << "\n";
+  return ss.str();
+}
+
+}  // namespace
+
 Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source, const std::filesystem::path& base,
-                                  bool open, TransportFactory* factory) {
+                                  bool open, TransportFactory* factory, ConfigReport* report) {
   DeviceTransports devices;
   TransportFactory& tf = factory != nullptr ? *factory : devices;
+  ConfigReport local;
+  ConfigReport& rep = report != nullptr ? *report : local;
+  rep = ConfigReport{};
+  auto& errors = rep.errors;
+  auto push = [&](Error e) { errors.push_back(std::move(e)); };
   toml::table doc;
   try {
     doc = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    return fail(ErrorKind::parse, fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
+    Error err{ErrorKind::parse, fmt::format("{}:{}: {}", source, e.source().begin.line, e.description())};
+    err.file = source;
+    err.line = static_cast<std::size_t>(e.source().begin.line);
+    push(err);
+    return std::unexpected(errors.front());
   }
   const Ctx c{source, base};
   if (doc["format"].value<std::string>() != std::string(kMannequinFormat))
-    return c.err(doc.get("format"), "format", fmt::format("must be \"{}\"", kMannequinFormat));
+    push(c.error(doc.get("format"), "format", fmt::format("must be \"{}\"", kMannequinFormat)));
   Mannequin m;
   m.source = source;
   // Anatomy -> frames.
-  Anatomy anatomy;
-  Recipe recipe = builtin_recipe();
-  const toml::table* an = doc["anatomy"].as_table();
-  if (an == nullptr) return c.err(&doc, "anatomy", "missing: [anatomy] builtin = true, or manifest = \"...\"");
-  if (an->get("manifest") != nullptr) {
-    const auto mf = (*an)["manifest"].value<std::string>();
-    if (!mf) return c.err(an->get("manifest"), "anatomy.manifest", "must be a path");
-    auto a = load_anatomy(c.path(*mf));
-    if (!a) return std::unexpected(a.error());
-    anatomy = std::move(*a);
-  } else if ((*an)["builtin"].value_or(false)) {
-    anatomy = generate_skeleton().anatomy;
-  } else {
-    return c.err(an, "anatomy", "needs builtin = true or manifest = \"...\"");
+  std::optional<std::vector<BoneFrame>> frames;
+  [&] {
+    Anatomy anatomy;
+    Recipe recipe = builtin_recipe();
+    const toml::table* an = doc["anatomy"].as_table();
+    if (an == nullptr) return push(c.error(&doc, "anatomy", "missing: [anatomy] builtin = true, or manifest = \"...\""));
+    if (an->get("manifest") != nullptr) {
+      const auto mf = (*an)["manifest"].value<std::string>();
+      if (!mf) return push(c.error(an->get("manifest"), "anatomy.manifest", "must be a path"));
+      auto a = load_anatomy(c.path(*mf));
+      if (!a) return push(a.error());
+      anatomy = std::move(*a);
+    } else if ((*an)["builtin"].value_or(false)) {
+      anatomy = generate_skeleton().anatomy;
+    } else {
+      return push(c.error(an, "anatomy", "needs builtin = true or manifest = \"...\""));
+    }
+    if (const auto rf = (*an)["recipe"].value<std::string>()) {
+      auto r = load_recipe(c.path(*rf));
+      if (!r) return push(r.error());
+      recipe = std::move(*r);
+    }
+    FrameOptions fo;
+    fo.robust = (*an)["robust"].value_or(false);
+    auto f = compute_frames(anatomy, recipe, fo);
+    if (!f) return push(f.error());
+    frames = std::move(*f);
+  }();
+  // Rig (includes, defaults, overrides).
+  RigIncludeOptions ro;
+  ro.base_dir = base;
+  ro.search_dirs = rig_search_dirs();
+  ro.builtin_text = builtin_rig_text();
+  RigParse rig = parse_rig_config_all(text, source, ro);
+  rep.overrides = rig.overrides;
+  for (auto& e : rig.errors) push(std::move(e));
+  if (frames && rig.errors.empty()) {
+    auto model = build_skeleton_model(to_bone_rest(*frames), rig.rig);
+    if (!model) {
+      push(model.error());
+    } else {
+      m.model = std::make_unique<SkeletonModel>(std::move(*model));
+      m.active.store(m.model.get());
+    }
   }
-  if (const auto rf = (*an)["recipe"].value<std::string>()) {
-    auto r = load_recipe(c.path(*rf));
-    if (!r) return std::unexpected(r.error());
-    recipe = std::move(*r);
-  }
-  FrameOptions fo;
-  fo.robust = (*an)["robust"].value_or(false);
-  auto frames = compute_frames(anatomy, recipe, fo);
-  if (!frames) return std::unexpected(frames.error());
-  // Rig.
-  auto rig = parse_rig_config(text, source);
-  if (!rig) return std::unexpected(rig.error());
-  auto model = build_skeleton_model(to_bone_rest(*frames), *rig);
-  if (!model) return std::unexpected(model.error());
-  m.model = std::make_unique<SkeletonModel>(std::move(*model));
-  m.active.store(m.model.get());
   // Calibration.
   if (const auto cf = doc["calibration"]["file"].value<std::string>()) {
     m.calibration_file = c.path(*cf);
-    if (std::filesystem::exists(m.calibration_file)) {
+    if (m.model && std::filesystem::exists(m.calibration_file)) {
       auto cal = load_calibration(m.calibration_file);
-      if (!cal) return std::unexpected(cal.error());
-      auto applied = apply_calibration(*m.model, *cal, m.calibration_file.string());
-      if (!applied) return std::unexpected(applied.error());
-      *m.model = std::move(*applied);
+      if (!cal) {
+        push(cal.error());
+      } else if (auto applied = apply_calibration(*m.model, *cal, m.calibration_file.string()); !applied) {
+        push(applied.error());
+      } else {
+        *m.model = std::move(*applied);
+      }
     }
     m.active.store(m.model.get());
   }
@@ -575,19 +708,32 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
     m.loop.rate_hz = (*lp)["rate_hz"].value_or(1000.0);
     m.loop.priority = (*lp)["priority"].value_or(80);
     m.loop.cpu = (*lp)["cpu"].value_or(-1);
-    if (!(m.loop.rate_hz >= 1.0 && m.loop.rate_hz <= 20000.0)) return c.err(lp->get("rate_hz"), "loop.rate_hz", "must be 1..20000");
-    if (m.loop.priority < 0 || m.loop.priority > 99) return c.err(lp->get("priority"), "loop.priority", "must be 0..99");
+    if (!(m.loop.rate_hz >= 1.0 && m.loop.rate_hz <= 20000.0)) push(c.error(lp->get("rate_hz"), "loop.rate_hz", "must be 1..20000"));
+    if (m.loop.priority < 0 || m.loop.priority > 99) push(c.error(lp->get("priority"), "loop.priority", "must be 0..99"));
   }
-  // Transports.
+  // Outputs.
+  m.outputs = parse_outputs(doc, c, errors);
+  // Transports (they name the model's channels: checked when the model built).
   const toml::array* ts = doc["transports"].as_array();
-  if (ts == nullptr || ts->empty()) return c.err(&doc, "transports", "missing: at least one [[transports]]");
-  for (std::size_t i = 0; i < ts->size(); ++i) {
-    const toml::table* t = (*ts)[i].as_table();
-    if (t == nullptr) return c.err(&(*ts)[i], fmt::format("transports[{}]", i), "must be a table");
-    auto s = make_source(*t, i, *m.model, c, open, tf);
-    if (!s) return std::unexpected(s.error());
-    if (*s) m.sources.push_back(std::move(*s));
+  if (ts == nullptr || ts->empty()) {
+    push(c.error(&doc, "transports", "missing: at least one [[transports]]"));
+  } else if (m.model) {
+    for (std::size_t i = 0; i < ts->size(); ++i) {
+      const toml::table* t = (*ts)[i].as_table();
+      if (t == nullptr) {
+        push(c.error(&(*ts)[i], fmt::format("transports[{}]", i), "must be a table"));
+        continue;
+      }
+      auto s = make_source(*t, i, *m.model, c, open, tf);
+      if (!s) {
+        push(s.error());
+        continue;
+      }
+      if (*s) m.sources.push_back(std::move(*s));
+    }
   }
+  if (!errors.empty()) return std::unexpected(errors.front());
+  rep.resolved = resolved_config(doc, rig, rep);
   return m;
 }
 
@@ -629,6 +775,19 @@ Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open)
   const std::string text = text_of(config, ok);
   if (!ok) return fail(ErrorKind::io, fmt::format("{}: cannot read mannequin config", config.string()));
   return parse_mannequin(text, config.string(), config.parent_path(), open);
+}
+
+Result<Mannequin> load_mannequin(const std::filesystem::path& config, ConfigReport& report, bool open) {
+  bool ok = false;
+  const std::string text = text_of(config, ok);
+  if (!ok) {
+    report = ConfigReport{};
+    Error e{ErrorKind::io, fmt::format("{}: cannot read mannequin config", config.string())};
+    e.file = config.string();
+    report.errors.push_back(e);
+    return std::unexpected(std::move(e));
+  }
+  return parse_mannequin(text, config.string(), config.parent_path(), open, nullptr, &report);
 }
 
 Result<Mannequin> load_mannequin(const std::filesystem::path& config, TransportFactory& transports) {

@@ -1,9 +1,12 @@
 #include <osteon/rt_core/rig_config.hpp>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <fstream>
+#include <memory>
+#include <optional>
 #include <numbers>
 #include <sstream>
 #include <toml++/toml.h>
@@ -13,16 +16,46 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+std::string file_of(const toml::node* n, const std::string& fallback) {
+  return n != nullptr && n->source().path ? *n->source().path : fallback;
+}
+
 struct Where {
   const std::string& source;
   std::string what;  // "channel 'knee_l'"
+  std::string channel;
+  std::string bone;
   [[nodiscard]] std::unexpected<Error> err(const toml::node* n, std::string_view key, std::string_view msg) const {
-    const auto line = n != nullptr ? n->source().begin.line : 0u;
-    return fail(ErrorKind::invalid, fmt::format("{}:{}: {}: key '{}': {}", source, line, what, key, msg));
+    const std::size_t line = n != nullptr ? static_cast<std::size_t>(n->source().begin.line) : 0u;
+    Error e{ErrorKind::invalid, {}};
+    e.file = file_of(n, source);
+    e.line = line;
+    e.key = std::string(key);
+    e.channel = channel;
+    e.bone = bone;
+    e.message = fmt::format("{}:{}: {}: key '{}': {}", e.file, line, what, key, msg);
+    return std::unexpected(std::move(e));
   }
 };
 
-Result<double> number(const toml::table& t, std::string_view key, double def, const Where& w) {
+// A channel's tables, first wins: its own, its template, its file's defaults, the including
+// files' defaults.
+struct Layered {
+  std::vector<const toml::table*> layers;
+  [[nodiscard]] const toml::node* get(std::string_view key) const {
+    for (const auto* l : layers)
+      if (const toml::node* n = l->get(key)) return n;
+    return nullptr;
+  }
+  [[nodiscard]] toml::node_view<const toml::node> operator[](std::string_view key) const {
+    return toml::node_view<const toml::node>(get(key));
+  }
+};
+const toml::node* self(const toml::table& t) { return &t; }
+const toml::node* self(const Layered& t) { return t.layers.front(); }
+
+template <class T>
+Result<double> number(const T& t, std::string_view key, double def, const Where& w) {
   const toml::node* n = t.get(key);
   if (n == nullptr) return def;
   if (auto v = n->value<double>()) {
@@ -32,11 +65,12 @@ Result<double> number(const toml::table& t, std::string_view key, double def, co
   return w.err(n, key, "must be a number");
 }
 
-Result<std::string> string(const toml::table& t, std::string_view key, std::string_view def, const Where& w,
+template <class T>
+Result<std::string> string(const T& t, std::string_view key, std::string_view def, const Where& w,
                            bool required = false) {
   const toml::node* n = t.get(key);
   if (n == nullptr) {
-    if (required) return w.err(&t, key, "missing");
+    if (required) return w.err(self(t), key, "missing");
     return std::string(def);
   }
   if (auto v = n->value<std::string>()) return *v;
@@ -58,13 +92,14 @@ Result<std::array<double, 3>> triple_deg(const toml::table& t, std::string_view 
   return out;
 }
 
-Result<ChannelConfig> parse_channel(const toml::table& t, std::size_t index, const std::string& src) {
-  Where w{src, fmt::format("channels[{}]", index)};
+Result<ChannelConfig> parse_channel(const Layered& t, std::size_t index, const std::string& src) {
+  Where w{src, fmt::format("channels[{}]", index), {}, {}};
   ChannelConfig c;
   auto name = string(t, "name", "", w, true);
   if (!name) return std::unexpected(name.error());
   c.name = *name;
   w.what = fmt::format("channel '{}'", c.name);
+  w.channel = c.name;
   auto kind = string(t, "kind", "absolute", w);
   if (!kind) return std::unexpected(kind.error());
   auto& cal = c.calibration;
@@ -117,12 +152,13 @@ Result<ChannelConfig> parse_channel(const toml::table& t, std::size_t index, con
 }
 
 Result<JointConfig> parse_joint(const toml::table& t, std::size_t index, const std::string& src) {
-  Where w{src, fmt::format("joints[{}]", index)};
+  Where w{src, fmt::format("joints[{}]", index), {}, {}};
   JointConfig j;
   auto bone = string(t, "bone", "", w, true);
   if (!bone) return std::unexpected(bone.error());
   j.bone = *bone;
   w.what = fmt::format("joint of bone '{}'", j.bone);
+  w.bone = j.bone;
   auto type = string(t, "type", "", w, true);
   if (!type) return std::unexpected(type.error());
   if (*type == "hinge") j.type = JointType::hinge;
@@ -203,40 +239,246 @@ Result<JointConfig> parse_joint(const toml::table& t, std::size_t index, const s
   return j;
 }
 
+Error at(ErrorKind kind, const toml::node* n, const std::string& fallback, std::string key, std::string msg) {
+  Error e{kind, {}};
+  e.file = file_of(n, fallback);
+  e.line = n != nullptr ? static_cast<std::size_t>(n->source().begin.line) : 0u;
+  e.key = std::move(key);
+  e.message = fmt::format("{}:{}: key '{}': {}", e.file, e.line, e.key, msg);
+  return e;
+}
+
+struct Entry {
+  std::string name;            // channel name / joint bone (empty: missing, reported by the parser)
+  const toml::table* doc;      // the file it comes from
+  Layered t;
+};
+
+struct Resolver {
+  const RigIncludeOptions& o;
+  RigParse& res;
+  std::vector<std::unique_ptr<toml::table>> keep;  // the included documents (the entries point into them)
+  std::vector<Entry> channels, joints;
+  std::vector<std::pair<std::string, const toml::table*>> templates;
+
+  std::optional<std::filesystem::path> locate(const std::string& p, const std::filesystem::path& base,
+                                              std::vector<std::string>& tried) const {
+    std::vector<std::filesystem::path> candidates;
+    if (std::filesystem::path(p).is_absolute()) {
+      candidates.emplace_back(p);
+    } else {
+      candidates.push_back(base / p);
+      for (const auto& d : o.search_dirs) candidates.push_back(d / p);
+    }
+    for (const auto& c : candidates) {
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(c, ec)) return c;
+      tried.push_back(c.string());
+    }
+    return std::nullopt;
+  }
+
+  void include(const toml::node& rn, const std::string& source, const std::filesystem::path& base, int depth) {
+    auto r = rn.value<std::string>();
+    if (!r) {
+      res.errors.push_back(at(ErrorKind::invalid, &rn, source, "rig", "must be \"builtin\" or the path of a rig file"));
+      return;
+    }
+    if (depth > 8) {
+      res.errors.push_back(at(ErrorKind::invalid, &rn, source, "rig", "includes nest more than 8 deep (a cycle?)"));
+      return;
+    }
+    std::string text;
+    std::string inc;
+    std::filesystem::path inc_base = base;
+    if (*r == "builtin") {
+      if (o.builtin_text.empty()) {
+        res.errors.push_back(at(ErrorKind::invalid, &rn, source, "rig", "the built-in rig is not available here"));
+        return;
+      }
+      text = std::string(o.builtin_text);
+      inc = "<builtin rig>";
+    } else {
+      std::vector<std::string> tried;
+      auto found = locate(*r, base, tried);
+      if (!found) {
+        res.errors.push_back(at(ErrorKind::io, &rn, source, "rig",
+                                fmt::format("'{}' not found (looked for {})", *r, fmt::join(tried, ", "))));
+        return;
+      }
+      std::ifstream in(*found, std::ios::binary);
+      std::ostringstream ss;
+      ss << in.rdbuf();
+      if (!in) {
+        res.errors.push_back(at(ErrorKind::io, &rn, source, "rig", fmt::format("{}: cannot read", found->string())));
+        return;
+      }
+      text = ss.str();
+      inc = found->string();
+      inc_base = found->parent_path();
+    }
+    try {
+      keep.push_back(std::make_unique<toml::table>(toml::parse(text, inc)));
+    } catch (const toml::parse_error& e) {
+      Error err{ErrorKind::parse, fmt::format("{}:{}: {}", inc, e.source().begin.line, e.description())};
+      err.file = inc;
+      err.line = static_cast<std::size_t>(e.source().begin.line);
+      res.errors.push_back(std::move(err));
+      return;
+    }
+    const toml::table& doc = *keep.back();
+    resolve(doc, inc, inc_base, depth + 1);
+  }
+
+  const toml::array* array_of(const toml::table& doc, std::string_view key, const std::string& source) {
+    const toml::node* n = doc.get(key);
+    if (n == nullptr) return nullptr;
+    if (const toml::array* a = n->as_array()) return a;
+    res.errors.push_back(at(ErrorKind::invalid, n, source, std::string(key),
+                            fmt::format("must be an array of tables ([[{}]])", key)));
+    return nullptr;
+  }
+
+  // Appends (or replaces, when it comes from an included file) the entry of the same name.
+  void add(std::vector<Entry>& list, Entry e, std::string_view what, const std::string& source) {
+    if (!e.name.empty())
+      for (auto& old : list)
+        if (old.name == e.name && old.doc != e.doc) {
+          const toml::node* n = e.t.layers.front();
+          res.overrides.push_back({fmt::format("{} '{}'", what, e.name), file_of(n, source),
+                                   static_cast<std::size_t>(n->source().begin.line)});
+          old = std::move(e);
+          return;
+        }
+    list.push_back(std::move(e));
+  }
+
+  void resolve(const toml::table& doc, const std::string& source, const std::filesystem::path& base, int depth) {
+    if (const toml::node* rn = doc.get("rig")) include(*rn, source, base, depth);
+    const toml::table* defaults = nullptr;
+    if (const toml::node* dn = doc.get("channel_defaults")) {
+      defaults = dn->as_table();
+      if (defaults == nullptr)
+        res.errors.push_back(at(ErrorKind::invalid, dn, source, "channel_defaults", "must be a table ([channel_defaults])"));
+      else if (defaults->get("name") != nullptr)
+        res.errors.push_back(at(ErrorKind::invalid, defaults->get("name"), source, "channel_defaults.name", "a default cannot name a channel"));
+    }
+    if (const toml::node* tn = doc.get("channel_templates")) {
+      if (const toml::table* tt = tn->as_table()) {
+        for (const auto& [k, v] : *tt) {
+          if (const toml::table* one = v.as_table())
+            templates.emplace_back(std::string(k.str()), one);
+          else
+            res.errors.push_back(at(ErrorKind::invalid, &v, source, fmt::format("channel_templates.{}", k.str()),
+                                    "must be a table ([channel_templates.NAME])"));
+        }
+      } else {
+        res.errors.push_back(at(ErrorKind::invalid, tn, source, "channel_templates", "must be a table of tables ([channel_templates.NAME])"));
+      }
+    }
+    if (defaults != nullptr)  // the included channels take this file's defaults last
+      for (auto& e : channels) e.t.layers.push_back(defaults);
+    if (const toml::array* a = array_of(doc, "channels", source)) {
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const toml::table* t = (*a)[i].as_table();
+        if (t == nullptr) {
+          res.errors.push_back(at(ErrorKind::invalid, &(*a)[i], source, fmt::format("channels[{}]", i), "must be a table"));
+          continue;
+        }
+        Entry e{(*t)["name"].value_or(std::string()), &doc, Layered{{t}}};
+        if (const toml::node* tn = t->get("template")) {
+          const auto name = tn->value<std::string>();
+          const toml::table* found = nullptr;
+          for (auto it = templates.rbegin(); it != templates.rend() && name; ++it)
+            if (it->first == *name) {
+              found = it->second;
+              break;
+            }
+          if (found != nullptr) {
+            e.t.layers.push_back(found);
+          } else {
+            Error err = at(ErrorKind::invalid, tn, source, "template",
+                           name ? fmt::format("no [channel_templates.{}]", *name) : std::string("must be a template name"));
+            err.channel = e.name;
+            err.message = fmt::format("{}:{}: channel '{}': key 'template': {}", err.file, err.line, e.name,
+                                      name ? fmt::format("no [channel_templates.{}]", *name) : std::string("must be a template name"));
+            res.errors.push_back(std::move(err));
+          }
+        }
+        if (defaults != nullptr) e.t.layers.push_back(defaults);
+        add(channels, std::move(e), "channel", source);
+      }
+    }
+    if (const toml::array* a = array_of(doc, "joints", source)) {
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const toml::table* t = (*a)[i].as_table();
+        if (t == nullptr) {
+          res.errors.push_back(at(ErrorKind::invalid, &(*a)[i], source, fmt::format("joints[{}]", i), "must be a table"));
+          continue;
+        }
+        add(joints, Entry{(*t)["bone"].value_or(std::string()), &doc, Layered{{t}}}, "joint of bone", source);
+      }
+    }
+  }
+};
+
+toml::table flatten(const Layered& l) {
+  toml::table out;
+  for (const auto* layer : l.layers)
+    for (const auto& [k, v] : *layer)
+      if (k.str() != "template" && !out.contains(k.str())) out.insert(k, v);
+  return out;
+}
+
 }  // namespace
 
-Result<RigConfig> parse_rig_config(std::string_view text, const std::string& source) {
+RigParse parse_rig_config_all(std::string_view text, const std::string& source, const RigIncludeOptions& options) {
+  RigParse res;
+  res.rig.source = source;
   toml::table doc;
   try {
     doc = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    return fail(ErrorKind::parse, fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
+    Error err{ErrorKind::parse, fmt::format("{}:{}: {}", source, e.source().begin.line, e.description())};
+    err.file = source;
+    err.line = static_cast<std::size_t>(e.source().begin.line);
+    res.errors.push_back(std::move(err));
+    return res;
   }
-  RigConfig rig;
-  rig.source = source;
-  if (const toml::node* ch = doc.get("channels")) {
-    const toml::array* a = ch->as_array();
-    if (a == nullptr) return fail(ErrorKind::invalid, fmt::format("{}:{}: key 'channels' must be an array of tables ([[channels]])", source, ch->source().begin.line));
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::table* t = (*a)[i].as_table();
-      if (t == nullptr) return fail(ErrorKind::invalid, fmt::format("{}: channels[{}] must be a table", source, i));
-      auto c = parse_channel(*t, i, source);
-      if (!c) return std::unexpected(c.error());
-      rig.channels.push_back(std::move(*c));
+  Resolver r{options, res, {}, {}, {}, {}};
+  r.resolve(doc, source, options.base_dir, 0);
+  toml::array channels, joints;
+  for (std::size_t i = 0; i < r.channels.size(); ++i) {
+    auto c = parse_channel(r.channels[i].t, i, source);
+    if (!c) {
+      res.errors.push_back(std::move(c.error()));
+      continue;
     }
+    res.rig.channels.push_back(std::move(*c));
+    channels.push_back(flatten(r.channels[i].t));
   }
-  if (const toml::node* jn = doc.get("joints")) {
-    const toml::array* a = jn->as_array();
-    if (a == nullptr) return fail(ErrorKind::invalid, fmt::format("{}:{}: key 'joints' must be an array of tables ([[joints]])", source, jn->source().begin.line));
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::table* t = (*a)[i].as_table();
-      if (t == nullptr) return fail(ErrorKind::invalid, fmt::format("{}: joints[{}] must be a table", source, i));
-      auto j = parse_joint(*t, i, source);
-      if (!j) return std::unexpected(j.error());
-      rig.joints.push_back(std::move(*j));
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    auto j = parse_joint(*r.joints[i].t.layers.front(), i, source);
+    if (!j) {
+      res.errors.push_back(std::move(j.error()));
+      continue;
     }
+    res.rig.joints.push_back(std::move(*j));
+    joints.push_back(flatten(r.joints[i].t));
   }
-  return rig;
+  toml::table out;
+  if (!channels.empty()) out.insert("channels", std::move(channels));
+  if (!joints.empty()) out.insert("joints", std::move(joints));
+  std::ostringstream ss;
+  ss << toml::toml_formatter(out);
+  res.resolved_toml = ss.str();
+  return res;
+}
+
+Result<RigConfig> parse_rig_config(std::string_view text, const std::string& source) {
+  RigParse r = parse_rig_config_all(text, source, {});
+  if (!r.errors.empty()) return std::unexpected(std::move(r.errors.front()));
+  return std::move(r.rig);
 }
 
 Result<RigConfig> load_rig_config(const std::filesystem::path& path) {

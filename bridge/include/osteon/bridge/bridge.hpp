@@ -94,8 +94,26 @@ struct LoopOptions {
   bool lock_memory = true;
 };
 
+// The outputs of a run: `osteon run`'s flags, or a config's [outputs.*] tables (a flag given
+// on the command line overrides its table: merged_over).
+struct OutputFlags {
+  std::string poses;  // --poses FILE            [outputs.poses] path = "FILE"
+  std::string igtl;   // --igtl [HOST:]PORT      [outputs.igtl] port = N (host = "...", or address = "[HOST:]PORT")
+  std::string udp;    // --udp HOST:PORT         [outputs.udp] host = "...", port = N (or address = "HOST:PORT")
+  std::string shm;    // --shm NAME              [outputs.shm] name = "NAME"
+  // These, with every non-empty field of `flags` in place of its own.
+  [[nodiscard]] OutputFlags merged_over(const OutputFlags& flags) const {
+    OutputFlags r = *this;
+    for (auto [mine, theirs] : {std::pair{&r.poses, &flags.poses}, std::pair{&r.igtl, &flags.igtl},
+                                std::pair{&r.udp, &flags.udp}, std::pair{&r.shm, &flags.shm}})
+      if (!theirs->empty()) *mine = *theirs;
+    return r;
+  }
+};
+
 struct Mannequin {
   std::string source;
+  OutputFlags outputs;  // the config's [outputs.*] (paths resolved against the config's folder)
   std::unique_ptr<SkeletonModel> model;
   // What the loop steps with: model, or a recalibrated copy installed by SIGHUP (swapped
   // atomically between cycles; replaced models stay alive until exit).
@@ -112,6 +130,7 @@ struct Mannequin {
   Mannequin() = default;
   Mannequin(Mannequin&& o) noexcept
       : source(std::move(o.source)),
+        outputs(std::move(o.outputs)),
         model(std::move(o.model)),
         active(o.active.load()),
         retired(std::move(o.retired)),
@@ -129,12 +148,28 @@ struct Mannequin {
   Mannequin& operator=(Mannequin&&) = delete;
 };
 
+// What `osteon check` shows of a config: every error found in one run (each with its file, line
+// and key as fields, also inside an included rig file), the included channels and joints it
+// overrides, and the resolved config (`--print`: includes, defaults and overrides applied).
+struct ConfigReport {
+  std::vector<Error> errors;
+  std::vector<RigOverride> overrides;
+  std::string resolved;  // TOML that parses to the same mannequin (empty when there were errors)
+};
+
+// Where a relative `rig = "PATH"` is looked for after the config's own folder: the installed
+// examples (${datadir}/osteon/examples), then the source tree's examples/ (a build).
+[[nodiscard]] std::vector<std::filesystem::path> rig_search_dirs();
+
 // Loads and validates the whole config (anatomy, rig, calibration, transports); opens the
-// transports unless `open_devices` is false (`osteon check`). Errors carry file, line and key.
+// transports unless `open_devices` is false (`osteon check`). Errors carry file, line and key;
+// the first is returned, all of them go to `report` (if given).
 [[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, bool open_devices = true);
+[[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, ConfigReport& report,
+                                               bool open_devices = false);
 [[nodiscard]] Result<Mannequin> parse_mannequin(std::string_view text, const std::string& source,
                                                 const std::filesystem::path& base_dir, bool open_devices = true,
-                                                TransportFactory* transports = nullptr);
+                                                TransportFactory* transports = nullptr, ConfigReport* report = nullptr);
 [[nodiscard]] Result<Mannequin> load_mannequin(const std::filesystem::path& config, TransportFactory& transports);
 // CiA 406 (CANopen) absolute encoders on one CAN interface, by configuration only: NMT "start
 // remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),

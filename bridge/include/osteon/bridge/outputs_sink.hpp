@@ -22,13 +22,6 @@
 
 namespace osteon {
 
-struct OutputFlags {
-  std::string poses;  // --poses FILE
-  std::string igtl;   // --igtl [HOST:]PORT
-  std::string udp;    // --udp HOST:PORT
-  std::string shm;    // --shm NAME
-};
-
 class OutputsSink final : public PoseSink {
  public:
   static Result<std::uint16_t> port_of(std::string_view flag, std::string_view text) {
