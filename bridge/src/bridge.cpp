@@ -612,8 +612,28 @@ std::string resolved_config(const toml::table& doc, const RigParse& rig, const C
   std::ostringstream ss;
   ss << "# resolved by osteon check --print";
   for (const auto& o : rep.overrides) ss << fmt::format("\n# override: {} ({}:{})", o.what, o.file, o.line);
-  ss << "\n" << toml::toml_formatter(out) << "\n\n" << rig.resolved_toml << "\n";
-  return ss.str();
+  ss << "\n"
+     << toml::toml_formatter(out, toml::toml_formatter::default_flags & ~toml::format_flags::allow_literal_strings)
+     << "\n\n"
+     << rig.resolved_toml << "\n";
+  // An array of inline tables (inputs, encoders, nodes): one table a line, as people write them.
+  std::istringstream in(ss.str());
+  std::string result, line;
+  while (std::getline(in, line)) {
+    const auto open = line.find(" = [ { ");
+    if (open != std::string::npos && line.ends_with(" } ]")) {
+      const std::size_t from0 = open + 5;
+      std::string body = line.substr(from0, line.size() - 2 - from0);  // "{ ... }, { ... }"
+      result += line.substr(0, open) + " = [\n";
+      std::size_t from = 0;
+      for (std::size_t cut; (cut = body.find(" }, { ", from)) != std::string::npos; from = cut + 4)
+        result += "  " + body.substr(from, cut + 2 - from) + ",\n";
+      result += "  " + body.substr(from) + ",\n]\n";
+    } else {
+      result += line + "\n";
+    }
+  }
+  return result;
 }
 
 }  // namespace

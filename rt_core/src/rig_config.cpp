@@ -470,7 +470,7 @@ RigParse parse_rig_config_all(std::string_view text, const std::string& source, 
   if (!channels.empty()) out.insert("channels", std::move(channels));
   if (!joints.empty()) out.insert("joints", std::move(joints));
   std::ostringstream ss;
-  ss << toml::toml_formatter(out);
+  ss << toml::toml_formatter(out, toml::toml_formatter::default_flags & ~toml::format_flags::allow_literal_strings);
   res.resolved_toml = ss.str();
   return res;
 }
