@@ -41,7 +41,9 @@ if(OSTEON_BUILD_TESTS)
   add_subdirectory(viz)
   if(OSTEON_BUILD_APPS)
     osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp bridge/pipeline_test.cpp
+      bridge/config_test.cpp
       LIBS osteon::bridge osteon::hil_mocks LABELS unit)
+    target_compile_definitions(osteon_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
       LIBS osteon::bridge osteon::hil_mocks LABELS unit)
     target_compile_options(osteon_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)

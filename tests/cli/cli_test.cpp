@@ -534,3 +534,72 @@ TEST(CliRecord, ExportOfARecordingAnimatesTheReplayedPoses) {
 }
 
 }  // namespace
+
+// ---- the config: every error at once, overrides, --print, outputs in the file ----
+namespace {
+
+std::string read_all(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+TEST(CliConfig, CheckReportsThreeErrorsInOneRun) {
+  osteon::test::TempDir dir;
+  const auto p = dir.write("three.toml",
+                           "format = \"osteon-mannequin/1\"\nrig = \"builtin\"\n[anatomy]\nbuiltin = true\n"
+                           "[loop]\nrate_hz = 0\n"                                  // 6
+                           "[outputs.shm]\n"                                        // 7: no name
+                           "[[transports]]\nkind = \"mock\"\n"
+                           "[[channels]]\nname = \"knee_l\"\ngear_ratio = 0\n");  // 12
+  const Outcome r = run("check " + p.string(), dir);
+  EXPECT_EQ(r.status, 2);
+  const std::string f = p.string();
+  EXPECT_NE(r.err.find(f + ":6: key 'loop.rate_hz'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(f + ":7: key 'outputs.shm.name'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(f + ":12: channel 'knee_l': key 'gear_ratio'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("3 errors"), std::string::npos) << r.err;
+}
+
+TEST(CliConfig, CheckListsEachOverrideOfTheIncludedRig) {
+  osteon::test::TempDir dir;
+  const auto p = std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/gpio-mannequin.toml";
+  const Outcome r = run("check " + p.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* ch : {"knee_l", "knee_r", "elbow_l", "elbow_r"})
+    EXPECT_NE(r.out.find(std::string("override: channel '") + ch + "' (" + p.string() + ":"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(": ok: 13 bones, 30 channels"), std::string::npos) << r.out;
+}
+
+TEST(CliConfig, CheckPrintWritesAConfigThatCheckAcceptsAndPrintsTheSame) {
+  osteon::test::TempDir dir;
+  for (const char* name : {"mixed", "cia406"}) {
+    const auto p = std::filesystem::path(OSTEON_SOURCE_DIR) / "examples" / (std::string(name) + "-mannequin.toml");
+    const Outcome r = run("check " + p.string() + " --print", dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.out.find("rig = "), std::string::npos);  // resolved: no include left
+    EXPECT_NE(r.out.find("# override: channel 'elbow_l'"), std::string::npos) << r.out;
+    const auto printed = dir.write(std::string(name) + ".toml", r.out);
+    const Outcome again = run("check " + printed.string() + " --print", dir);
+    ASSERT_EQ(again.status, 0) << again.err;
+    auto body = [](const std::string& s) { return s.substr(s.find("\nformat = ")); };
+    EXPECT_EQ(body(again.out), body(r.out));
+  }
+}
+
+TEST(CliConfig, RunPublishesTheOutputsOfItsConfigAndAFlagOverridesItsTable) {
+  osteon::test::TempDir dir;
+  std::string text = read_all(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml");
+  text += "\n[outputs.poses]\npath = \"from-config.jsonl\"\n";
+  const auto cfg = dir.write("m.toml", text);
+  const Outcome r = run("run " + cfg.string() + " --seconds 0.05 -q", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "from-config.jsonl")) << r.err;  // next to the config
+  std::filesystem::remove(dir.path() / "from-config.jsonl");
+  const auto flag = dir.path() / "from-flag.jsonl";
+  const Outcome f = run("run " + cfg.string() + " --seconds 0.05 -q --poses " + flag.string(), dir);
+  ASSERT_EQ(f.status, 0) << f.err;
+  EXPECT_TRUE(std::filesystem::exists(flag));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "from-config.jsonl"));
+}
+
+}  // namespace
