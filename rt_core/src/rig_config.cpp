@@ -486,7 +486,13 @@ Result<RigConfig> load_rig_config(const std::filesystem::path& path) {
   if (!in) return fail(ErrorKind::io, fmt::format("{}: cannot read config", path.string()));
   std::ostringstream ss;
   ss << in.rdbuf();
-  return parse_rig_config(ss.str(), path.string());
+  // A `rig = "PATH"` include resolves against the file's folder (`rig = "builtin"`: the bridge's
+  // parse_mannequin, which has the built-in rig).
+  RigIncludeOptions o;
+  o.base_dir = path.parent_path();
+  RigParse r = parse_rig_config_all(ss.str(), path.string(), o);
+  if (!r.errors.empty()) return std::unexpected(std::move(r.errors.front()));
+  return std::move(r.rig);
 }
 
 }  // namespace osteon

@@ -37,6 +37,8 @@ struct RigParse {
 };
 
 [[nodiscard]] Result<RigConfig> parse_rig_config(std::string_view toml_text, const std::string& source);
+// (A `rig = "PATH"` include against the file's folder; `rig = "builtin"` needs the bridge's
+// parse_mannequin / load_mannequin, or parse_rig_config_all with the built-in text.)
 [[nodiscard]] Result<RigConfig> load_rig_config(const std::filesystem::path& path);
 // Every error at once, includes resolved.
 [[nodiscard]] RigParse parse_rig_config_all(std::string_view toml_text, const std::string& source,
