@@ -322,3 +322,20 @@ TEST(Config, OutputsTablesParseIntoTheFlagsAndAFlagOverridesItsTable) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Config, AnIncludeCycleIsAnErrorNotALoop) {
+  osteon::test::TempDir dir;
+  dir.write("a.toml", "rig = \"b.toml\"\n");
+  dir.write("b.toml", "rig = \"a.toml\"\n");
+  const auto p = dir.write("m.toml", "format = \"osteon-mannequin/1\"\nrig = \"a.toml\"\n[anatomy]\nbuiltin = true\n"
+                                     "[[transports]]\nkind = \"mock\"\n");
+  ConfigReport rep;
+  ASSERT_FALSE(load(p, rep));
+  ASSERT_FALSE(rep.errors.empty());
+  EXPECT_EQ(rep.errors[0].key, "rig");
+  EXPECT_NE(rep.errors[0].message.find("a cycle?"), std::string::npos) << rep.errors[0].message;
+}
+
+}  // namespace
