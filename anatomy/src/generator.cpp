@@ -44,6 +44,18 @@ const Spec kSpecs[] = {
     {"femur_condyle_lateral", true, {-0.115, 0.50, 0.0}, {0.020, 0.020, 0.030}, false, {}, 0},
     {"tibia_intercondylar", true, {-0.09, 0.47, 0.0}, {0.010, 0.006, 0.010}, false, {}, 0},
     {"tibia_malleolus", true, {-0.09, 0.08, 0.0}, {0.012, 0.015, 0.012}, false, {}, 0},
+    // The regions examples/recipes/with-head.json adds (a head, a foot per side): the head on the
+    // midline (base below the vertex, the ears level on either side), each foot pointing forward
+    // (-Z) from the talus under the malleolus, medial and lateral level across it. Appended after
+    // the seed's regions, so that those keep their order in the mesh and in the jitter sequence
+    // (their vertex counts shrink a little: the target is shared by surface area).
+    {"skull_base", false, {0.0, 1.55, 0.0}, {0.020, 0.015, 0.020}, false, {}, 0},
+    {"skull_vertex", false, {0.0, 1.72, 0.0}, {0.040, 0.015, 0.045}, false, {}, 0},
+    {"ear", true, {-0.075, 1.62, 0.0}, {0.006, 0.015, 0.010}, false, {}, 0},
+    {"talus", true, {-0.09, 0.06, 0.0}, {0.015, 0.012, 0.020}, false, {}, 0},
+    {"metatarsal_heads", true, {-0.09, 0.02, -0.15}, {0.030, 0.010, 0.012}, false, {}, 0},
+    {"foot_medial", true, {-0.06, 0.03, -0.07}, {0.008, 0.012, 0.030}, false, {}, 0},
+    {"foot_lateral", true, {-0.12, 0.03, -0.07}, {0.008, 0.010, 0.030}, false, {}, 0},
 };
 
 double ellipsoid_area(const glm::dvec3& r) {

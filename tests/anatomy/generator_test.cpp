@@ -4,9 +4,9 @@ namespace {
 using osteon::test::expect_near_vec;
 using osteon::test::TempDir;
 
-TEST(Generator, EveryRegionOfTheSeedIsLabelledWithItsAnalyticCentre) {
+TEST(Generator, EveryRegionOfTheExampleRecipesIsLabelledWithItsAnalyticCentre) {
   const auto sk = osteon::generate_skeleton();
-  EXPECT_EQ(sk.regions.size(), 36u);
+  EXPECT_EQ(sk.regions.size(), 48u);  // the seed's 36, and with-head.json's 12 (head, two feet)
   for (const auto& r : sk.regions) {
     const auto& idx = sk.anatomy.regions.at(r.name);
     ASSERT_FALSE(idx.empty()) << r.name;

@@ -44,49 +44,83 @@ TEST(Recipe, ExampleFileIsTheBuiltinRecipe) {
   EXPECT_EQ(read(example), std::string(osteon::builtin_recipe_text()));
 }
 
-TEST(Recipe, AddingABoneIsAnEditOfTheRecipe) {
-  // examples/recipes/with-head.json adds a head and a foot per side to the seed's bones;
-  // the generated model is extended with the regions those bones need.
+// The head and feet of examples/recipes/with-head.json written out by hand from the generator's
+// analytic region centres (independent of the recipe machinery, like frames_test.cpp's seed
+// bones): Y from the centre to the primary target, X the secondary direction made perpendicular
+// to Y, Z = X x Y.
+osteon::Frame analytic_yx(const glm::dvec3& c, const glm::dvec3& target, const glm::dvec3& xraw) {
+  osteon::Frame f;
+  f.centre = c;
+  f.y = glm::normalize(target - c);
+  f.x = glm::normalize(xraw - glm::dot(xraw, f.y) * f.y);
+  f.z = glm::cross(f.x, f.y);
+  return f;
+}
+
+void expect_frame_near(const osteon::Frame& a, const osteon::Frame& b, double tol, const std::string& what) {
+  osteon::test::expect_near_vec(a.centre, b.centre, tol, what + " centre");
+  osteon::test::expect_near_vec(a.x, b.x, tol, what + " x");
+  osteon::test::expect_near_vec(a.y, b.y, tol, what + " y");
+  osteon::test::expect_near_vec(a.z, b.z, tol, what + " z");
+}
+
+std::vector<osteon::BoneFrame> with_head_frames(const osteon::GeneratedSkeleton& sk) {
   const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/recipes/with-head.json";
   auto r = osteon::load_recipe(path);
-  ASSERT_TRUE(r) << r.error().message;
-  auto sk = osteon::generate_skeleton();
-  auto add_blob = [&](const std::string& name, glm::dvec3 c, double rad) {
-    const auto first = static_cast<std::uint32_t>(sk.anatomy.mesh.vertices.size());
-    for (int i = 0; i < 6; ++i) {
-      glm::dvec3 d(0.0);
-      d[i / 2] = (i % 2 ? -rad : rad);
-      sk.anatomy.mesh.vertices.push_back(c + d);
-    }
-    auto& reg = sk.anatomy.regions[name];
-    for (std::uint32_t v = first; v < first + 6; ++v) reg.push_back(v);
-  };
-  add_blob("skull_base", {0, 1.55, 0}, 0.02);
-  add_blob("skull_vertex", {0, 1.72, 0}, 0.03);
-  add_blob("ear_l", {-0.075, 1.62, 0}, 0.01);
-  add_blob("ear_r", {0.075, 1.62, 0}, 0.01);
-  for (const std::string s : {"l", "r"}) {
-    const double x = s == "l" ? -0.09 : 0.09;
-    add_blob("talus_" + s, {x, 0.06, 0.0}, 0.012);
-    add_blob("metatarsal_heads_" + s, {x, 0.02, -0.15}, 0.015);
-    add_blob("foot_medial_" + s, {x - (s == "l" ? -0.03 : 0.03), 0.03, -0.07}, 0.01);
-    add_blob("foot_lateral_" + s, {x + (s == "l" ? -0.03 : 0.03), 0.03, -0.07}, 0.01);
-  }
+  EXPECT_TRUE(r) << r.error().message;
+  if (!r) return {};
   auto frames = osteon::compute_frames(sk.anatomy, *r);
-  ASSERT_TRUE(frames) << frames.error().message;
-  EXPECT_EQ(frames->size(), 16u);
-  const auto& head = osteon::test::bone(*frames, "head");
+  EXPECT_TRUE(frames) << frames.error().message;
+  return frames ? *frames : std::vector<osteon::BoneFrame>{};
+}
+
+TEST(Recipe, AddingABoneIsAnEditOfTheRecipe) {
+  // examples/recipes/with-head.json adds a head and a foot per side to the seed's bones; the
+  // built-in model carries the regions those bones need, so it runs on it unchanged.
+  const auto sk = osteon::generate_skeleton();
+  const auto frames = with_head_frames(sk);
+  ASSERT_EQ(frames.size(), 16u);
+  const auto& head = osteon::test::bone(frames, "head");
   EXPECT_EQ(head.parent.value_or(""), "chest");
   osteon::test::expect_near_vec(head.frame.centre, {0, 1.55, 0}, 1e-12);
   osteon::test::expect_near_vec(head.frame.y, {0, 1, 0}, 1e-12);
   osteon::test::expect_near_vec(head.frame.x, {1, 0, 0}, 1e-12);
-  const auto& foot = osteon::test::bone(*frames, "foot_l");
-  EXPECT_EQ(foot.parent.value_or(""), "shin_l");
-  osteon::test::expect_near_vec(foot.frame.y, glm::normalize(glm::dvec3(0, -0.04, -0.15)), 1e-12);
-  // Left foot: X from medial to lateral (to the patient's left, -X), like the thigh.
-  EXPECT_LT(foot.frame.x.x, -0.99);
-  EXPECT_GT(osteon::test::bone(*frames, "foot_r").frame.x.x, -1.01);
-  EXPECT_LT(osteon::test::bone(*frames, "foot_r").frame.x.x, -0.99);
+  osteon::test::expect_near_vec(head.frame.z, {0, 0, 1}, 1e-12);
+  for (const std::string s : {"l", "r"}) {
+    const auto& foot = osteon::test::bone(frames, "foot_" + s);
+    EXPECT_EQ(foot.parent.value_or(""), "shin_" + s);
+    osteon::test::expect_near_vec(foot.frame.centre, {s == "l" ? -0.09 : 0.09, 0.06, 0.0}, 1e-12, foot.name);
+    // Y forward and down from the talus to the metatarsal heads; X from medial to lateral on
+    // the left (the patient's left, -X) and, reversed on the right, -X too, like the thigh.
+    osteon::test::expect_near_vec(foot.frame.y, glm::normalize(glm::dvec3(0, -0.04, -0.15)), 1e-12, foot.name);
+    osteon::test::expect_near_vec(foot.frame.x, {-1, 0, 0}, 1e-12, foot.name);
+  }
+}
+
+TEST(Recipe, WithHeadMatchesAnalyticGroundTruthOnTheBuiltinModel) {
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    osteon::GeneratorOptions go;
+    go.jitter = 0.015;  // every region moved up to 1.5 cm and turned: no axis is aligned with the world
+    go.seed = seed;
+    const auto sk = osteon::generate_skeleton(go);
+    auto C = [&](const std::string& n) { return sk.region(n).centre; };
+    const auto frames = with_head_frames(sk);
+    ASSERT_EQ(frames.size(), 16u);
+    const std::string tag = " seed " + std::to_string(seed);
+    const auto& head = osteon::test::bone(frames, "head");
+    expect_frame_near(head.frame, analytic_yx(C("skull_base"), C("skull_vertex"), C("ear_r") - C("ear_l")), 1e-11,
+                      "head" + tag);
+    EXPECT_LT(osteon::orthonormality_error(head.frame), 1e-12);
+    for (const std::string s : {"l", "r"}) {
+      const double sign = s == "l" ? 1.0 : -1.0;  // "on_right": "reverse"
+      const auto& foot = osteon::test::bone(frames, "foot_" + s);
+      expect_frame_near(foot.frame,
+                        analytic_yx(C("talus_" + s), C("metatarsal_heads_" + s),
+                                    sign * (C("foot_lateral_" + s) - C("foot_medial_" + s))),
+                        1e-11, foot.name + tag);
+      EXPECT_LT(osteon::orthonormality_error(foot.frame), 1e-12);
+    }
+  }
 }
 
 struct BadRecipe {

@@ -68,6 +68,19 @@ TEST(Cli, FramesBuiltinWritesTheJsonContract) {
   EXPECT_NE(r.err.find("hips"), std::string::npos);  // the readable summary on stderr
 }
 
+TEST(Cli, FramesBuiltinRunsTheWithHeadExampleRecipe) {
+  // The built-in model carries every region the example recipes use (the head's, the feet's).
+  TempDir dir;
+  const Outcome r = run("frames --builtin -q --recipe " + std::string(OSTEON_SOURCE_DIR) + "/examples/recipes/with-head.json", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["bones"].size(), 16u);
+  std::vector<std::string> names;
+  for (const auto& b : j["bones"]) names.push_back(b["name"].get<std::string>());
+  for (const char* n : {"head", "foot_l", "foot_r"})
+    EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+}
+
 TEST(Cli, NumbersRoundTripADouble) {
   TempDir dir;
   const Outcome r = run("frames --builtin -q", dir);

@@ -33,7 +33,7 @@ struct GeneratedRegion {
 
 struct GeneratedSkeleton {
   Anatomy anatomy;                      // source "<builtin>"
-  std::vector<GeneratedRegion> regions; // every region the seed's recipe uses
+  std::vector<GeneratedRegion> regions; // every region the example recipes use (seed.json, with-head.json)
   [[nodiscard]] const GeneratedRegion& region(std::string_view name) const;
 };
 
