@@ -23,7 +23,7 @@ target_include_directories(osteon_bridge PUBLIC
 # fmt is public: rt_log.hpp formats on the real-time thread with fmt::format_to_n.
 target_link_libraries(osteon_bridge
   PUBLIC osteon::anatomy osteon::rt_core osteon::firmware_bridge osteon::drivers osteon::outputs fmt::fmt
-  PRIVATE PkgConfig::TOMLPP)
+  PRIVATE PkgConfig::TOMLPP nlohmann_json::nlohmann_json)
 target_compile_features(osteon_bridge PUBLIC cxx_std_23)
 osteon_target_warnings(osteon_bridge)
 install(TARGETS osteon_bridge EXPORT osteonTargets

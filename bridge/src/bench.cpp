@@ -3,6 +3,7 @@
 #include <osteon/rt_core/clock.hpp>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <pthread.h>
 #include <sched.h>
 #include <time.h>
@@ -125,14 +126,22 @@ std::string bench_text(const BenchResult& r) {
 }
 
 std::string bench_json(const BenchResult& r) {
+  using Json = nlohmann::ordered_json;  // the fields in the order written here
   auto sum = [](const LatencySummary& l) {
-    return fmt::format("{{\"samples\": {}, \"p50_ns\": {}, \"p99_ns\": {}, \"p999_ns\": {}, \"max_ns\": {}}}", l.samples, l.p50, l.p99, l.p999, l.max);
+    return Json{{"samples", l.samples}, {"p50_ns", l.p50}, {"p99_ns", l.p99}, {"p999_ns", l.p999}, {"max_ns", l.max}};
   };
-  return fmt::format(
-      "{{\"seconds\": {}, \"rate_hz\": {}, \"sched_fifo\": {}, \"bare\": {}, \"osteon\": {}, \"bare_overruns\": {}, \"osteon_overruns\": {}, "
-      "\"p99_ratio\": {}, \"target_p99_ratio\": 1.05, \"target_met\": {}, \"handoff\": {{\"samples\": {}, \"median_ns\": {}, \"max_ns\": {}}}}}\n",
-      r.options.seconds, r.options.rate_hz, r.realtime, sum(r.bare_s), sum(r.osteon_s), r.bare_overruns, r.osteon_overruns, r.p99_ratio(),
-      r.p99_ratio() <= 1.05, r.handoff_s.samples, r.handoff_s.p50, r.handoff_s.max);
+  const Json j{{"seconds", r.options.seconds},
+               {"rate_hz", r.options.rate_hz},
+               {"sched_fifo", r.realtime},
+               {"bare", sum(r.bare_s)},
+               {"osteon", sum(r.osteon_s)},
+               {"bare_overruns", r.bare_overruns},
+               {"osteon_overruns", r.osteon_overruns},
+               {"p99_ratio", r.p99_ratio()},
+               {"target_p99_ratio", 1.05},
+               {"target_met", r.p99_ratio() <= 1.05},
+               {"handoff", {{"samples", r.handoff_s.samples}, {"median_ns", r.handoff_s.p50}, {"max_ns", r.handoff_s.max}}}};
+  return j.dump() + "\n";
 }
 
 std::string bench_svg(const BenchResult& r) {

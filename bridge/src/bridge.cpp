@@ -9,6 +9,7 @@
 #include <osteon/rt_core/clock.hpp>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -38,13 +39,21 @@ std::string_view link_state_name(LinkState s) noexcept {
 
 namespace {
 
-std::string link_json(const LinkCounters& c) {
-  return fmt::format("\"received\": {}, \"dropped\": {}, \"errors\": {}, \"reconnects\": {}", c.received, c.dropped,
-                     c.errors, c.reconnects);
+// The JSON osteon writes is built with nlohmann::json (names escaped); ordered_json keeps the
+// fields in the order they are written here.
+using Json = nlohmann::ordered_json;
+
+// A source's stats object starts with its kind and link counters, then its decoders' counters,
+// then (CAN, HID) the integrity counters.
+Json link_json(std::string_view kind, const LinkCounters& c) {
+  return Json{{"kind", kind}, {"received", c.received}, {"dropped", c.dropped}, {"errors", c.errors},
+              {"reconnects", c.reconnects}};
 }
-std::string integrity_json(const IntegrityCounters& c) {
-  return fmt::format("\"accepted\": {}, \"repeated\": {}, \"skipped\": {}, \"corrupted\": {}", c.accepted, c.repeated,
-                     c.skipped, c.corrupted);
+void add_integrity(Json& j, const IntegrityCounters& c) {
+  j["accepted"] = c.accepted;
+  j["repeated"] = c.repeated;
+  j["skipped"] = c.skipped;
+  j["corrupted"] = c.corrupted;
 }
 
 // ---- sources ----
@@ -75,10 +84,15 @@ class CanSource final : public Source {
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
-    return fmt::format("{{\"kind\": \"can\", {}, \"frames\": {}, \"decoded\": {}, \"unknown_id\": {}, "
-                       "\"short_frames\": {}, \"not_data\": {}, \"out_of_range\": {}, {}}}",
-                       link_json(t_->counters()), c.frames, c.decoded, c.unknown_id, c.short_frames, c.not_data,
-                       c.out_of_range, integrity_json(c.integrity));
+    Json j = link_json("can", t_->counters());
+    j["frames"] = c.frames;
+    j["decoded"] = c.decoded;
+    j["unknown_id"] = c.unknown_id;
+    j["short_frames"] = c.short_frames;
+    j["not_data"] = c.not_data;
+    j["out_of_range"] = c.out_of_range;
+    add_integrity(j, c.integrity);
+    return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 
  private:
@@ -121,10 +135,13 @@ class HidSource final : public Source {
   RecordedTransport stream() const override { return {StreamKind::hid, what_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
-    return fmt::format("{{\"kind\": \"hid\", {}, \"reports\": {}, \"decoded\": {}, \"unknown_report\": {}, "
-                       "\"short_reports\": {}, {}}}",
-                       link_json(t_->counters()), c.reports, c.decoded, c.unknown_report, c.short_reports,
-                       integrity_json(c.integrity));
+    Json j = link_json("hid", t_->counters());
+    j["reports"] = c.reports;
+    j["decoded"] = c.decoded;
+    j["unknown_report"] = c.unknown_report;
+    j["short_reports"] = c.short_reports;
+    add_integrity(j, c.integrity);
+    return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 
  private:
@@ -155,15 +172,16 @@ class GpioSource final : public Source {
   LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::gpio, what_}; }
   std::string stats_json() const override {
-    std::string enc;
+    Json enc = Json::array();
     for (const auto& d : q_) {
       const auto& c = d.counters();
-      enc += fmt::format("{}{{\"count\": {}, \"position\": {}, \"homed\": {}, \"index_count\": {}, \"edges\": {}, "
-                         "\"counted\": {}, \"illegal\": {}, \"missed_edges\": {}, \"index_pulses\": {}}}",
-                         enc.empty() ? "" : ", ", d.count(), d.position(), d.homed(), d.index_count(), c.edges,
-                         c.counted, c.illegal, c.missed_edges, c.index_pulses);
+      enc.push_back(Json{{"count", d.count()}, {"position", d.position()}, {"homed", d.homed()},
+                         {"index_count", d.index_count()}, {"edges", c.edges}, {"counted", c.counted},
+                         {"illegal", c.illegal}, {"missed_edges", c.missed_edges}, {"index_pulses", c.index_pulses}});
     }
-    return fmt::format("{{\"kind\": \"gpio\", {}, \"encoders\": [{}]}}", link_json(t_->counters()), enc);
+    Json j = link_json("gpio", t_->counters());
+    j["encoders"] = std::move(enc);
+    return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 
  private:
@@ -754,19 +772,28 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
 }
 
 std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<const LinkEvent> link_events) {
-  std::string j = fmt::format("{{\"cycles\": {}, \"overruns\": {}, \"readings\": {}, \"stale_channels\": {}, "
-                              "\"faulted_channels\": {},\n \"sources\": [",
-                              stats.cycles.load(), stats.overruns.load(), stats.readings.load(),
-                              stats.stale_channels.load(), stats.faulted_channels.load());
-  for (std::size_t i = 0; i < m.sources.size(); ++i)
-    j += fmt::format("{}\n  {{\"describe\": \"{}\", \"state\": \"{}\", \"counters\": {}}}", i ? "," : "",
-                     m.sources[i]->describe(), link_state_name(m.sources[i]->state()), m.sources[i]->stats_json());
-  j += "],\n \"link_events\": [";
-  for (std::size_t i = 0; i < link_events.size(); ++i)
-    j += fmt::format("{}\n  {{\"t_ns\": {}, \"source\": {}, \"state\": \"{}\"}}", i ? "," : "", link_events[i].t_ns,
-                     link_events[i].source, link_state_name(link_events[i].state));
-  j += "]}\n";
-  return j;
+  Json j{{"cycles", stats.cycles.load()},
+         {"overruns", stats.overruns.load()},
+         {"readings", stats.readings.load()},
+         {"stale_channels", stats.stale_channels.load()},
+         {"faulted_channels", stats.faulted_channels.load()}};
+  Json sources = Json::array();
+  for (const auto& src : m.sources) {
+    // A source's stats_json() is its own JSON text (an embedder's Source may write it): taken in
+    // as parsed data; text that is not JSON is kept as a string, never spliced in raw.
+    const std::string text = src->stats_json();
+    Json counters = Json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (counters.is_discarded()) counters = Json{{"invalid_json", text}};
+    sources.push_back(Json{{"describe", src->describe()},
+                           {"state", link_state_name(src->state())},
+                           {"counters", std::move(counters)}});
+  }
+  j["sources"] = std::move(sources);
+  Json events = Json::array();
+  for (const auto& e : link_events)
+    events.push_back(Json{{"t_ns", e.t_ns}, {"source", e.source}, {"state", link_state_name(e.state)}});
+  j["link_events"] = std::move(events);
+  return j.dump(1, ' ', false, Json::error_handler_t::replace) + "\n";  // (bytes that are not UTF-8: U+FFFD)
 }
 
 std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions& o, std::span<PoseSink* const> sinks,

@@ -3,12 +3,16 @@
 // the snapshot (TSan: label unit, name Pipeline* in the tsan preset's filter), errors as values.
 #include <osteon/bridge/pipeline.hpp>
 #include <osteon/hil_mocks/mock_mannequin_transports.hpp>
+#include <osteon/hil_mocks/simulated_mannequin.hpp>
 #include "../anatomy/test_util.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <atomic>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 namespace {
@@ -139,6 +143,78 @@ TEST(PipelineErrors, BadConfigsAndMissingDevicesAreValuesNamingTheKey) {
   auto missing = Pipeline::load("/nonexistent/mannequin.toml");
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("/nonexistent/mannequin.toml"), std::string::npos);
+}
+
+// ---- the --stats JSON: built with nlohmann::json, every name escaped ----
+
+TEST(PipelineStats, ATransportNameWithAQuoteAndABackslashParsesBack) {
+  // tests/data/mannequins/can.toml with its CAN interface renamed to can"0\x (a TOML literal
+  // string), every transport simulated: the name reaches --stats in the source's describe().
+  const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / "tests/data/mannequins/can.toml";
+  std::ifstream in(path);
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  std::string text = buf.str();
+  const std::string line = R"(interface = "can0")";
+  const auto at = text.find(line);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, line.size(), R"(interface = 'can"0\x')");
+  auto sim = osteon::SimulatedMannequin::create(text, path.string());
+  ASSERT_TRUE(sim) << sim.error().message;
+  auto p = Pipeline::parse(text, path.string(), path.parent_path(), sim->get());
+  ASSERT_TRUE(p) << p.error().message;
+  const std::int64_t t0 = 2'000'000'000;
+  for (int k = 0; k < 50; ++k) (void)(*p)->cycle(t0 + k * kMs);
+  const std::string json = (*p)->stats_json();
+  const auto j = nlohmann::json::parse(json);  // throws (fails the test) if the name broke it
+  ASSERT_EQ(j.at("sources").size(), 1u);
+  const auto& src = j["sources"][0];
+  EXPECT_EQ(src.at("describe").get<std::string>(), R"(SocketCAN can"0\x)");
+  EXPECT_EQ(src.at("state").get<std::string>(), "up");
+  EXPECT_EQ(src.at("counters").at("kind").get<std::string>(), "can");
+  EXPECT_GT(src["counters"].at("decoded").get<std::uint64_t>(), 0u);
+  EXPECT_TRUE(j.at("link_events").is_array());
+  // The fields in the order they always had (tools read them by name; people read the file).
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : nlohmann::ordered_json::parse(json).items()) keys.push_back(k);
+  EXPECT_EQ(keys, (std::vector<std::string>{"cycles", "overruns", "readings", "stale_channels", "faulted_channels",
+                                            "sources", "link_events"}));
+}
+
+// An embedder's Source: its describe() and stats_json() are its own text.
+class OddSource final : public Source {
+ public:
+  explicit OddSource(std::string stats) : stats_(std::move(stats)) {}
+  std::size_t poll(std::span<Reading>, std::int64_t) noexcept override { return 0; }
+  std::string describe() const override { return "odd \"source\" at C:\\dev\n"; }
+  LinkState state() const noexcept override { return LinkState::down; }
+  LinkCounters counters() const noexcept override { return {}; }
+  RecordedTransport stream() const override { return {StreamKind::can, "odd"}; }
+  std::string stats_json() const override { return stats_; }
+
+ private:
+  std::string stats_;
+};
+
+TEST(PipelineStats, AnEmbeddersSourceIsEscapedAndItsStatsTakenAsData) {
+  Mannequin m;
+  m.sources.push_back(std::make_unique<OddSource>(R"({"kind": "odd", "name": "a\"b"})"));
+  m.sources.push_back(std::make_unique<OddSource>("not json {"));
+  LoopStats stats;
+  stats.cycles = 7;
+  const LinkEvent events[] = {{123, 1, LinkState::down}};
+  const auto j = nlohmann::json::parse(stats_json(m, stats, events));
+  EXPECT_EQ(j.at("cycles").get<int>(), 7);
+  ASSERT_EQ(j.at("sources").size(), 2u);
+  EXPECT_EQ(j["sources"][0].at("describe").get<std::string>(), "odd \"source\" at C:\\dev\n");
+  EXPECT_EQ(j["sources"][0].at("state").get<std::string>(), "down");
+  EXPECT_EQ(j["sources"][0].at("counters").at("name").get<std::string>(), "a\"b");
+  // Text that is not JSON is kept, as a string, and the document still parses.
+  EXPECT_EQ(j["sources"][1].at("counters").at("invalid_json").get<std::string>(), "not json {");
+  ASSERT_EQ(j.at("link_events").size(), 1u);
+  EXPECT_EQ(j["link_events"][0].at("t_ns").get<int>(), 123);
+  EXPECT_EQ(j["link_events"][0].at("source").get<int>(), 1);
+  EXPECT_EQ(j["link_events"][0].at("state").get<std::string>(), "down");
 }
 
 }  // namespace

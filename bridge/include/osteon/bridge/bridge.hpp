@@ -41,7 +41,8 @@ class Source {
   // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
   [[nodiscard]] virtual RecordedTransport stream() const = 0;
   // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
-  // the real-time thread: read after the loop stopped.
+  // the real-time thread: read after the loop stopped. stats_json(Mannequin...) parses it (text
+  // that is not JSON appears there as {"invalid_json": TEXT}).
   [[nodiscard]] virtual std::string stats_json() const { return "{}"; }
   // From now on every raw item it reads goes to `r` as transport `index` (nullptr: stop).
   void attach_recorder(Recorder* r, std::uint16_t index) noexcept {
