@@ -23,7 +23,7 @@ struct Spec {
 
 // Metres, adult of about 1.7 m, anatomical pose. Chosen so that the seed's rules give the
 // issue's rest-orientation table exactly (midline on x = 0, z = 0; limb chains vertical).
-const Spec kSpecs[] = {
+constexpr Spec kSpecs[] = {
     {"pelvis", false, {0.0, 1.00, 0.0}, {0.11, 0.07, 0.07}, false, {}, 0},
     {"ilium", true, {-0.13, 1.06, 0.0}, {0.03, 0.05, 0.025}, false, {}, 0},
     {"l4_body", false, {0.0, 1.13, 0.0}, {0.025, 0.015, 0.02}, false, {}, 0},
@@ -234,7 +234,7 @@ Result<std::filesystem::path> write_skeleton(const GeneratedSkeleton& skeleton, 
     labelled.mesh.vertices.resize(3 * m.triangles.size());
   }
   if (auto ok = save_mesh(skeleton.anatomy.mesh, dir / mesh_name); !ok) return std::unexpected(ok.error());
-  const auto manifest = dir / "anatomy.json";
+  auto manifest = dir / "anatomy.json";
   if (auto ok = save_manifest(labelled, {mesh_name}, manifest); !ok) return std::unexpected(ok.error());
   return manifest;
 }

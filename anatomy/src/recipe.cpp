@@ -253,8 +253,9 @@ Result<Recipe> parse_recipe_json(const json& doc, const std::string& source) {
     while (state[cur] == 0) {
       state[cur] = 1;
       chain.push_back(cur);
-      if (!parsed[cur].parent) break;
-      cur = index.find(*parsed[cur].parent)->second;
+      const auto& parent = parsed[cur].parent;
+      if (!parent) break;
+      cur = index.find(*parent)->second;
       if (state[cur] == 1)
         return fail(ErrorKind::invalid, fmt::format("{}: bone '{}': key 'parent': cyclic parent chain", source, parsed[cur].name));
     }

@@ -162,62 +162,62 @@ std::string bench_svg(const BenchResult& r) {
     return c;
   };
   const auto cb = counts(r.bare), co = counts(r.osteon);
-  const double W = 900, H = 420, L = 80, R = 20, T = 50, B = 70;
-  const double pw = W - L - R, ph = H - T - B;
+  constexpr double kWidth = 900, kHeight = 420, kLeft = 80, kRight = 20, kTop = 50, kBottom = 70;  // px: the figure, its margins
+  const double pw = kWidth - kLeft - kRight, ph = kHeight - kTop - kBottom;
   const double ymin = -5;  // log10 of the smallest share shown (0.001 %)
   auto ys = [&](std::size_t n, std::size_t total) {
-    if (n == 0 || total == 0) return T + ph;
+    if (n == 0 || total == 0) return kTop + ph;
     const double f = std::log10(static_cast<double>(n) / static_cast<double>(total));
-    return T + ph * (f / ymin);
+    return kTop + ph * (f / ymin);
   };
   const double bw = pw / nb;
   std::string s = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}\" height=\"{1}\" viewBox=\"0 0 {0} {1}\" font-family=\"sans-serif\" font-size=\"12\">\n"
       "<title>osteon bench: wake-up latency, osteon loop vs bare clock_nanosleep loop</title>\n"
       "<rect width=\"{0}\" height=\"{1}\" fill=\"white\"/>\n",
-      W, H);
+      kWidth, kHeight);
   s += fmt::format("<text x=\"{}\" y=\"22\" font-size=\"15\" font-weight=\"bold\">Wake-up latency at {:.0f} Hz: osteon loop (blue) beside the bare clock_nanosleep loop (grey)</text>\n",
-                   L, r.options.rate_hz);
-  s += fmt::format("<text x=\"{}\" y=\"40\" fill=\"#444\">{} cycles each, {}; p99 {} vs {} (ratio {:.3f}); log-log axes</text>\n", L,
+                   kLeft, r.options.rate_hz);
+  s += fmt::format("<text x=\"{}\" y=\"40\" fill=\"#444\">{} cycles each, {}; p99 {} vs {} (ratio {:.3f}); log-log axes</text>\n", kLeft,
                    r.osteon_s.samples, r.realtime ? "SCHED_FIFO" : "normal scheduler", us(r.osteon_s.p99), us(r.bare_s.p99), r.p99_ratio());
   // Axes and grid.
   for (int d = 0; d >= static_cast<int>(ymin); --d) {
-    const double y = T + ph * (d / ymin);
-    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n", L, y, L + pw, y);
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{}%</text>\n", L - 6, y + 4, fmt::format("{:g}", 100.0 * std::pow(10.0, d)));
+    const double y = kTop + ph * (d / ymin);
+    s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#ddd\"/>\n", kLeft, y, kLeft + pw, y);
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{}%</text>\n", kLeft - 6, y + 4, fmt::format("{:g}", 100.0 * std::pow(10.0, d)));
   }
   s += fmt::format("<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"black\"/><line x1=\"{0}\" y1=\"{2}\" x2=\"{3}\" y2=\"{2}\" stroke=\"black\"/>\n",
-                   L, T, T + ph, L + pw);
+                   kLeft, kTop, kTop + ph, kLeft + pw);
   for (int k = 0; k <= nb; k += 4) {
-    const double x = L + bw * k;
+    const double x = kLeft + bw * k;
     s += fmt::format("<line x1=\"{0:.1f}\" y1=\"{1}\" x2=\"{0:.1f}\" y2=\"{2}\" stroke=\"black\"/><text x=\"{0:.1f}\" y=\"{3}\" text-anchor=\"middle\">{4}</text>\n",
-                     x, T + ph, T + ph + 5, T + ph + 20, (edge(k) >= 100'000 ? fmt::format("{:.0f}", static_cast<double>(edge(k)) / 1e3) : fmt::format("{:.3g}", static_cast<double>(edge(k)) / 1e3)));
+                     x, kTop + ph, kTop + ph + 5, kTop + ph + 20, (edge(k) >= 100'000 ? fmt::format("{:.0f}", static_cast<double>(edge(k)) / 1e3) : fmt::format("{:.3g}", static_cast<double>(edge(k)) / 1e3)));
   }
-  s += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wake-up latency (microseconds, log scale)</text>\n", L + pw / 2, H - 25);
-  s += fmt::format("<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">share of cycles (log scale)</text>\n", T + ph / 2);
+  s += fmt::format("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wake-up latency (microseconds, log scale)</text>\n", kLeft + pw / 2, kHeight - 25);
+  s += fmt::format("<text transform=\"translate(18 {}) rotate(-90)\" text-anchor=\"middle\">share of cycles (log scale)</text>\n", kTop + ph / 2);
   for (int k = 0; k < nb; ++k) {
     const auto i = static_cast<std::size_t>(k);
-    const double x = L + bw * k;
+    const double x = kLeft + bw * k;
     for (const auto& [cls, c, n, dx, color] : {std::tuple{"bar-bare", cb[i], r.bare.size(), 0.05, "#999"},
                                                 std::tuple{"bar-osteon", co[i], r.osteon.size(), 0.5, "#2a6fdb"}}) {
       if (c == 0) continue;
       const double y = ys(c, n);
       s += fmt::format("<rect class=\"{}\" data-lo-ns=\"{}\" data-hi-ns=\"{}\" data-count=\"{}\" x=\"{:.2f}\" y=\"{:.2f}\" width=\"{:.2f}\" height=\"{:.2f}\" fill=\"{}\"/>\n",
-                       cls, edge(k), edge(k + 1), c, x + bw * dx, y, bw * 0.45, T + ph - y, color);
+                       cls, edge(k), edge(k + 1), c, x + bw * dx, y, bw * 0.45, kTop + ph - y, color);
     }
   }
   // p99 markers.
-  auto xpos = [&](std::int64_t ns) { return L + bw * (4.0 * std::log2(static_cast<double>(std::max<std::int64_t>(ns, 1))) - k0); };
+  auto xpos = [&](std::int64_t ns) { return kLeft + bw * (4.0 * std::log2(static_cast<double>(std::max<std::int64_t>(ns, 1))) - k0); };
   for (const auto& [name, v, color] : {std::tuple{"bare p99", r.bare_s.p99, "#666"}, std::tuple{"osteon p99", r.osteon_s.p99, "#2a6fdb"}}) {
-    const double x = std::clamp(xpos(v), L, L + pw);
+    const double x = std::clamp(xpos(v), kLeft, kLeft + pw);
     s += fmt::format("<line class=\"p99\" x1=\"{0:.1f}\" y1=\"{1}\" x2=\"{0:.1f}\" y2=\"{2}\" stroke=\"{3}\" stroke-dasharray=\"4 3\"/>"
                      "<text x=\"{0:.1f}\" y=\"{4}\" fill=\"{3}\" text-anchor=\"middle\">{5}</text>\n",
-                     x, T, T + ph, color, name == std::string("bare p99") ? T + 12 : T + 26, name);
+                     x, kTop, kTop + ph, color, name == std::string("bare p99") ? kTop + 12 : kTop + 26, name);
   }
   // Legend.
   s += fmt::format("<rect x=\"{0}\" y=\"{1}\" width=\"12\" height=\"12\" fill=\"#999\"/><text x=\"{2}\" y=\"{3}\">bare clock_nanosleep loop</text>\n"
                    "<rect x=\"{0}\" y=\"{4}\" width=\"12\" height=\"12\" fill=\"#2a6fdb\"/><text x=\"{2}\" y=\"{5}\">osteon loop (demo mannequin)</text>\n",
-                   L + pw - 230, T + 20, L + pw - 212, T + 31, T + 38, T + 49);
+                   kLeft + pw - 230, kTop + 20, kLeft + pw - 212, kTop + 31, kTop + 38, kTop + 49);
   s += "</svg>\n";
   return s;
 }

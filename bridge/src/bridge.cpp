@@ -193,7 +193,8 @@ class GpioSource final : public Source {
 
 class Cia406Source final : public Source {
  public:
-  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, std::vector<Cia406Config> nodes, std::string interface)
+  Cia406Source(std::string what, std::unique_ptr<CanTransport> t, const std::vector<Cia406Config>& nodes,
+               std::string interface)
       : what_(std::move(what)), t_(std::move(t)), interface_(std::move(interface)) {
     for (const auto& n : nodes) d_.emplace_back(n);
   }
@@ -449,7 +450,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!open) return std::unique_ptr<Source>();
     auto tr = tf.hid(index, ho);
     if (!tr) return std::unexpected(tr.error());
-    return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? *t["device"].value<std::string>() : ho.path),
+    return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? t["device"].value_or(std::string()) : ho.path),
                                                                 std::move(*tr), HidDecoder(std::move(*map)), std::move(remap)));
   }
   if (*kind == "cia406") {
@@ -480,7 +481,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     auto tr = tf.can(index, so);
     if (!tr) return std::unexpected(tr.error());
     return make_cia406_source(fmt::format("CiA 406 encoders on {} ({} nodes)", *iface, cfgs.size()), std::move(*tr),
-                              std::move(cfgs), *iface);
+                              cfgs, *iface);
   }
   if (*kind == "gpio") {
     const auto chip = t["chip"].value<std::string>();
@@ -612,8 +613,8 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
 std::unique_ptr<TransportFactory> replay_transports(Replay& replay) { return std::make_unique<ReplayTransports>(replay); }
 
 std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                           std::vector<Cia406Config> nodes, std::string interface) {
-  return std::make_unique<Cia406Source>(std::move(what), std::move(link), std::move(nodes), std::move(interface));
+                                           const std::vector<Cia406Config>& nodes, std::string interface) {
+  return std::make_unique<Cia406Source>(std::move(what), std::move(link), nodes, std::move(interface));
 }
 
 Result<void> reload_calibration(Mannequin& m) {

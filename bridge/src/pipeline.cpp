@@ -80,6 +80,7 @@ Result<void> Pipeline::record(RecorderOptions options) noexcept {
   return guarded("record", [&]() -> Result<void> {
     if (auto ok = not_running("record"); !ok) return ok;
     std::vector<RecordedTransport> streams;
+    streams.reserve(m_.sources.size());
     for (const auto& s : m_.sources) streams.push_back(s->stream());
     auto r = Recorder::start(options, std::move(streams));
     if (!r) return std::unexpected(r.error());
@@ -114,6 +115,7 @@ Result<void> Pipeline::start(const LoopOptions& options, std::uint64_t max_cycle
     // Link state changes as they happen (polled every 2 ms off the real-time thread).
     watcher_ = std::thread([this] {
       std::vector<LinkState> last;
+      last.reserve(m_.sources.size());
       for (const auto& s : m_.sources) last.push_back(s->state());
       while (running_.load(std::memory_order_acquire)) {
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -148,7 +150,7 @@ void Pipeline::stop() noexcept {
   running_.store(false, std::memory_order_release);
   try {
     if (recorder_) recorder_->stop();
-  } catch (...) {  // (the recorder reports its own write errors in its counters)
+  } catch (...) {  // NOLINT(bugprone-empty-catch): the recorder reports its own write errors in its counters
   }
   if (outputs_) outputs_->stop();
 }

@@ -247,7 +247,7 @@ Result<CycleLine> parse_cycle_line(std::string_view line, std::size_t transports
 // ---- recorder ----
 
 struct Recorder::Item {
-  enum Kind : std::uint8_t { can, hid, gpio, cycle };
+  enum Kind : std::uint8_t { can_frames, hid_reports, gpio_edges, cycle };  // (not can, hid, gpio: Recorder's functions)
   Kind kind = cycle;
   std::uint16_t transport = 0;
   std::uint32_t lost = 0;
@@ -309,9 +309,9 @@ void Recorder::push_all(std::uint8_t kind, std::uint16_t transport, std::span<co
     push(it);
   }
 }
-void Recorder::can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept { push_all(Item::can, transport, frames); }
-void Recorder::hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept { push_all(Item::hid, transport, reports); }
-void Recorder::gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept { push_all(Item::gpio, transport, edges); }
+void Recorder::can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept { push_all(Item::can_frames, transport, frames); }
+void Recorder::hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept { push_all(Item::hid_reports, transport, reports); }
+void Recorder::gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept { push_all(Item::gpio_edges, transport, edges); }
 void Recorder::end_cycle(std::int64_t wake_ns) noexcept {
   Item it;
   it.kind = Item::cycle;
@@ -354,12 +354,12 @@ void Recorder::writer_loop() {
           cycles_.fetch_add(1, std::memory_order_relaxed);
         } else if (t < transports_.size()) {
           Out o{line};
-          if (it->kind == Item::can) {
+          if (it->kind == Item::can_frames) {
             CanFrame fr;
             std::memcpy(&fr, it->payload, sizeof(fr));
             o.n = format_candump_line(fr, transports_[t].name, line);
             f = can_;
-          } else if (it->kind == Item::hid) {
+          } else if (it->kind == Item::hid_reports) {
             HidReport r;
             std::memcpy(&r, it->payload, sizeof(r));
             o.time(r.t_ns, 9);

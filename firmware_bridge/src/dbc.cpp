@@ -98,13 +98,10 @@ class Lexer {
       t.kind = Tok::string;
       t.text = s_.substr(b, i_ - b);
       ++i_;
-    } else if (std::string_view(":|@+-()[],;").find(c) != std::string_view::npos) {
-      t.kind = Tok::punct;
-      t.text = s_.substr(i_, 1);
-      ++i_;
     } else {
-      // Anything else (non-ASCII bytes, '{', '=' in vendor sections): a one-character token,
-      // harmless inside skipped statements, an error where a BO_/SG_ field is expected.
+      // Punctuation (":|@+-()[],;") and any other byte (non-ASCII, '{', '=' in vendor sections):
+      // a one-character token. The other bytes are harmless inside skipped statements, an error
+      // where a BO_/SG_ field is expected.
       t.kind = Tok::punct;
       t.text = s_.substr(i_, 1);
       ++i_;

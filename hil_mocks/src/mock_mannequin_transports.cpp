@@ -31,6 +31,7 @@ Result<std::unique_ptr<CanTransport>> make_mock_mannequin_bus(const MockMannequi
     motion = std::move(*k);
   }
   std::vector<EncoderModel> enc;
+  enc.reserve(spec.joints.size());
   for (std::size_t j = 0; j < spec.joints.size(); ++j)
     enc.push_back({4096.0, j < spec.zero_counts.size() ? spec.zero_counts[j] : 0.0,
                    j < spec.directions.size() ? spec.directions[j] : 1.0});

@@ -125,7 +125,7 @@ Result<std::unique_ptr<SimulatedMannequin>> SimulatedMannequin::create(std::stri
   if (!options.scripts.empty() && options.scripts.size() != sim->names_.size())
     return fail(ErrorKind::invalid, fmt::format("{}: {} scripts for {} channels", source, options.scripts.size(), sim->names_.size()));
   sim->scripts_ = options.scripts;
-  sim->options_ = options;
+  sim->options_ = std::move(options);
   toml::table doc;
   try {
     doc = toml::parse(text, source);
@@ -218,6 +218,7 @@ Result<std::unique_ptr<SimulatedMannequin>> SimulatedMannequin::create(std::stri
 Motion SimulatedMannequin::motion_of(const std::vector<std::string>& channels) const {
   if (scripts_.empty()) return Motion::walking(channels);
   std::vector<JointScript> s;
+  s.reserve(channels.size());
   for (const auto& c : channels)
     s.push_back(scripts_[static_cast<std::size_t>(std::find(names_.begin(), names_.end(), c) - names_.begin())]);
   return Motion(std::move(s));

@@ -98,9 +98,9 @@ bool ThreadedOutput::publish(const PoseFrame& frame) noexcept {
 }
 
 OutputCounters ThreadedOutput::counters() const noexcept {
-  constexpr auto r = std::memory_order_relaxed;
-  return {published_.load(r), decimated_.load(r), dropped_.load(r),
-          sent_.load(r),      send_errors_.load(r), clients_.load(r)};
+  constexpr auto kRelaxed = std::memory_order_relaxed;
+  return {published_.load(kRelaxed), decimated_.load(kRelaxed),   dropped_.load(kRelaxed),
+          sent_.load(kRelaxed),      send_errors_.load(kRelaxed), clients_.load(kRelaxed)};
 }
 
 void ThreadedOutput::run() noexcept {

@@ -125,7 +125,7 @@ class ShmOutput final : public Output {
     const auto* src = reinterpret_cast<const unsigned char*>(&p);
     for (std::uint32_t i = 0; i < words_; ++i) {
       std::uint32_t w;
-      std::memcpy(&w, src + 4 * i, 4);
+      std::memcpy(&w, src + std::size_t{4} * i, 4);
       std::atomic_ref<std::uint32_t>(seg_->pose_words[i]).store(w, std::memory_order_relaxed);
     }
     seq.store(next, std::memory_order_release);
@@ -134,9 +134,9 @@ class ShmOutput final : public Output {
   }
 
   OutputCounters counters() const noexcept override {
-    constexpr auto r = std::memory_order_relaxed;
-    const std::uint64_t pub = published_.load(r);
-    return {pub, decimated_.load(r), dropped_.load(r), pub, 0, 0};
+    constexpr auto kRelaxed = std::memory_order_relaxed;
+    const std::uint64_t pub = published_.load(kRelaxed);
+    return {pub, decimated_.load(kRelaxed), dropped_.load(kRelaxed), pub, 0, 0};
   }
 
  private:

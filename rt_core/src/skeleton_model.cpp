@@ -21,22 +21,22 @@ std::optional<std::size_t> SkeletonModel::channel_index(std::string_view name) c
 }
 
 std::array<glm::dvec3, 3> sequence_axes(EulerSequence s) noexcept {
-  const glm::dvec3 X(1, 0, 0), Y(0, 1, 0), Z(0, 0, 1);
+  const glm::dvec3 x(1, 0, 0), y(0, 1, 0), z(0, 0, 1);
   switch (s) {
-    case EulerSequence::xyz: return {X, Y, Z};
-    case EulerSequence::xzy: return {X, Z, Y};
-    case EulerSequence::yxz: return {Y, X, Z};
-    case EulerSequence::yzx: return {Y, Z, X};
-    case EulerSequence::zxy: return {Z, X, Y};
-    case EulerSequence::zyx: return {Z, Y, X};
-    case EulerSequence::xyx: return {X, Y, X};
-    case EulerSequence::xzx: return {X, Z, X};
-    case EulerSequence::yxy: return {Y, X, Y};
-    case EulerSequence::yzy: return {Y, Z, Y};
-    case EulerSequence::zxz: return {Z, X, Z};
-    case EulerSequence::zyz: return {Z, Y, Z};
+    case EulerSequence::xyz: return {x, y, z};
+    case EulerSequence::xzy: return {x, z, y};
+    case EulerSequence::yxz: return {y, x, z};
+    case EulerSequence::yzx: return {y, z, x};
+    case EulerSequence::zxy: return {z, x, y};
+    case EulerSequence::zyx: return {z, y, x};
+    case EulerSequence::xyx: return {x, y, x};
+    case EulerSequence::xzx: return {x, z, x};
+    case EulerSequence::yxy: return {y, x, y};
+    case EulerSequence::yzy: return {y, z, y};
+    case EulerSequence::zxz: return {z, x, z};
+    case EulerSequence::zyz: return {z, y, z};
   }
-  return {X, Y, Z};
+  return {x, y, z};
 }
 
 namespace {

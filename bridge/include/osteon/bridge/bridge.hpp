@@ -141,7 +141,8 @@ struct Mannequin {
 // remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),
 // the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
 [[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                                         std::vector<Cia406Config> nodes, std::string interface = "can0");
+                                                         const std::vector<Cia406Config>& nodes,
+                                                         std::string interface = "can0");
 
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);

@@ -25,6 +25,10 @@ class RtLog {
   explicit RtLog(std::size_t capacity = 256) : ring_(capacity) {}
   // Real-time thread (one producer). Formats with fmt into the slot; longer text is cut.
   template <class... Args>
+  // bugprone-exception-escape: fmt does not throw here (the format string is checked at
+  // compile time; format_to_n writes into the fixed slot, no allocation); were it to throw all
+  // the same, terminating is the right end on the real-time thread.
+  // NOLINTNEXTLINE(bugprone-exception-escape)
   void log(std::int64_t t_ns, fmt::format_string<Args...> f, Args&&... args) noexcept {
     RtLogMessage m;
     m.t_ns = t_ns;
