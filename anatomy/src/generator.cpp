@@ -23,7 +23,7 @@ struct Spec {
 
 // Metres, adult of about 1.7 m, anatomical pose. Chosen so that the seed's rules give the
 // issue's rest-orientation table exactly (midline on x = 0, z = 0; limb chains vertical).
-const Spec kSpecs[] = {
+constexpr Spec kSpecs[] = {
     {"pelvis", false, {0.0, 1.00, 0.0}, {0.11, 0.07, 0.07}, false, {}, 0},
     {"ilium", true, {-0.13, 1.06, 0.0}, {0.03, 0.05, 0.025}, false, {}, 0},
     {"l4_body", false, {0.0, 1.13, 0.0}, {0.025, 0.015, 0.02}, false, {}, 0},
@@ -44,6 +44,18 @@ const Spec kSpecs[] = {
     {"femur_condyle_lateral", true, {-0.115, 0.50, 0.0}, {0.020, 0.020, 0.030}, false, {}, 0},
     {"tibia_intercondylar", true, {-0.09, 0.47, 0.0}, {0.010, 0.006, 0.010}, false, {}, 0},
     {"tibia_malleolus", true, {-0.09, 0.08, 0.0}, {0.012, 0.015, 0.012}, false, {}, 0},
+    // The regions examples/recipes/with-head.json adds (a head, a foot per side): the head on the
+    // midline (base below the vertex, the ears level on either side), each foot pointing forward
+    // (-Z) from the talus under the malleolus, medial and lateral level across it. Appended after
+    // the seed's regions, so that those keep their order in the mesh and in the jitter sequence
+    // (their vertex counts shrink a little: the target is shared by surface area).
+    {"skull_base", false, {0.0, 1.55, 0.0}, {0.020, 0.015, 0.020}, false, {}, 0},
+    {"skull_vertex", false, {0.0, 1.72, 0.0}, {0.040, 0.015, 0.045}, false, {}, 0},
+    {"ear", true, {-0.075, 1.62, 0.0}, {0.006, 0.015, 0.010}, false, {}, 0},
+    {"talus", true, {-0.09, 0.06, 0.0}, {0.015, 0.012, 0.020}, false, {}, 0},
+    {"metatarsal_heads", true, {-0.09, 0.02, -0.15}, {0.030, 0.010, 0.012}, false, {}, 0},
+    {"foot_medial", true, {-0.06, 0.03, -0.07}, {0.008, 0.012, 0.030}, false, {}, 0},
+    {"foot_lateral", true, {-0.12, 0.03, -0.07}, {0.008, 0.010, 0.030}, false, {}, 0},
 };
 
 double ellipsoid_area(const glm::dvec3& r) {
@@ -222,7 +234,7 @@ Result<std::filesystem::path> write_skeleton(const GeneratedSkeleton& skeleton, 
     labelled.mesh.vertices.resize(3 * m.triangles.size());
   }
   if (auto ok = save_mesh(skeleton.anatomy.mesh, dir / mesh_name); !ok) return std::unexpected(ok.error());
-  const auto manifest = dir / "anatomy.json";
+  auto manifest = dir / "anatomy.json";
   if (auto ok = save_manifest(labelled, {mesh_name}, manifest); !ok) return std::unexpected(ok.error());
   return manifest;
 }

@@ -41,7 +41,8 @@ class Source {
   // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
   [[nodiscard]] virtual RecordedTransport stream() const = 0;
   // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
-  // the real-time thread: read after the loop stopped.
+  // the real-time thread: read after the loop stopped. stats_json(Mannequin...) parses it (text
+  // that is not JSON appears there as {"invalid_json": TEXT}).
   [[nodiscard]] virtual std::string stats_json() const { return "{}"; }
   // From now on every raw item it reads goes to `r` as transport `index` (nullptr: stop).
   void attach_recorder(Recorder* r, std::uint16_t index) noexcept {
@@ -175,7 +176,8 @@ struct ConfigReport {
 // remote node" when the bus comes up (and whenever a node reports boot-up or pre-operational),
 // the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
 [[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                                         std::vector<Cia406Config> nodes, std::string interface = "can0");
+                                                         const std::vector<Cia406Config>& nodes,
+                                                         std::string interface = "can0");
 
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
