@@ -42,6 +42,7 @@ if(OSTEON_BUILD_TESTS)
   if(OSTEON_BUILD_APPS)
     osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp bridge/pipeline_test.cpp
       LIBS osteon::bridge osteon::hil_mocks nlohmann_json::nlohmann_json LABELS unit)
+    target_compile_definitions(osteon_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
       LIBS osteon::bridge osteon::hil_mocks LABELS unit)
     target_compile_options(osteon_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)

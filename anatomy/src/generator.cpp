@@ -6,7 +6,9 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <span>
 #include <stdexcept>
+#include <string_view>
 
 namespace osteon {
 namespace {
@@ -57,6 +59,10 @@ constexpr Spec kSpecs[] = {
     {"foot_medial", true, {-0.06, 0.03, -0.07}, {0.008, 0.012, 0.030}, false, {}, 0},
     {"foot_lateral", true, {-0.12, 0.03, -0.07}, {0.008, 0.010, 0.030}, false, {}, 0},
 };
+
+// kSpecs[0, kSeedSpecs): the seed's regions; the rest: with-head.json's head and feet.
+constexpr std::size_t kSeedSpecs = 20;
+static_assert(std::string_view(kSpecs[kSeedSpecs].name) == "skull_base");
 
 double ellipsoid_area(const glm::dvec3& r) {
   const double p = 1.6075;
@@ -126,7 +132,8 @@ GeneratedSkeleton generate_skeleton(const GeneratorOptions& options) {
     double mirror;  // -1 left (as written), +1 right
   };
   std::vector<Item> items;
-  for (const auto& s : kSpecs) {
+  const std::span<const Spec> specs = std::span(kSpecs).first(options.head_and_feet ? std::size(kSpecs) : kSeedSpecs);
+  for (const auto& s : specs) {
     if (s.sided) {
       items.push_back({std::string(s.name) + "_l", &s, 1.0});
       items.push_back({std::string(s.name) + "_r", &s, -1.0});

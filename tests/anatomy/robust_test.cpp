@@ -82,7 +82,11 @@ class RobustMode : public ::testing::TestWithParam<osteon::MisregistrationMode> 
 TEST_P(RobustMode, MeetsTheTargetsWherePlainEstimatorsFail) {
   Errors plain_worst, robust_worst;
   for (std::uint32_t seed = 1; seed <= 3; ++seed) {
-    const auto sk = osteon::generate_skeleton({.target_vertices = 24000, .jitter = 0.01, .seed = seed});
+    // The seed's regions only: simulate_misregistration draws region after region in name order,
+    // so with-head.json's regions (ear_l, foot_*, ...) would change every later region's draws
+    // and the figures measured here (README, "Robust mode").
+    const auto sk = osteon::generate_skeleton(
+        {.target_vertices = 24000, .jitter = 0.01, .seed = seed, .head_and_feet = false});
     const auto truth = analytic_frames(sk);
     osteon::Anatomy bad = sk.anatomy;
     const std::size_t moved = osteon::simulate_misregistration(

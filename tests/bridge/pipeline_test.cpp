@@ -176,7 +176,8 @@ TEST(PipelineStats, ATransportNameWithAQuoteAndABackslashParsesBack) {
   EXPECT_TRUE(j.at("link_events").is_array());
   // The fields in the order they always had (tools read them by name; people read the file).
   std::vector<std::string> keys;
-  for (const auto& [k, v] : nlohmann::ordered_json::parse(json).items()) keys.push_back(k);
+  const auto ordered = nlohmann::ordered_json::parse(json);
+  for (auto it = ordered.begin(); it != ordered.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"cycles", "overruns", "readings", "stale_channels", "faulted_channels",
                                             "sources", "link_events"}));
 }

@@ -19,6 +19,10 @@ struct GeneratorOptions {
   double scale = 1.0;                   // uniform scale of the whole patient
   double jitter = 0.0;                  // each region centre moved by up to this per axis
   std::uint32_t seed = 1;               // for jitter and region orientations
+  // The regions of examples/recipes/with-head.json's head and feet (skull_base, ear_l, talus_l,
+  // ...). false: the seed's 36 regions only, exactly the model before those were added (the
+  // robustness figures of the README were measured on it).
+  bool head_and_feet = true;
 };
 
 struct GeneratedRegion {
