@@ -320,7 +320,10 @@ TEST(Step, LongRunThroughCounterRolloversAndFiltersEndsAtTheFromScratchPose) {
     worst_count = std::max(worst_count, std::abs(cs.unwrapped - true_count(c, final_angle[c])));
     EXPECT_NEAR(cs.unwrapped, true_count(c, final_angle[c]), kCountTol) << m->channel_names[c];
     EXPECT_EQ(cs.rollovers, crossings[c]) << m->channel_names[c];
-    EXPECT_GT(crossings[c], 100u) << m->channel_names[c] << ": the motion must cross the wrap-around";
+    // At least once per 10,000 cycles (100 natively, 10 in the shorter sanitizer run; seen: 31 or
+    // more per 100,000 cycles).
+    EXPECT_GT(crossings[c], static_cast<unsigned>(kLongRunCycles / 10'000)) << m->channel_names[c]
+        << ": the motion must cross the wrap-around";
   }
   for (std::size_t i = 0; i < m->dof_count; ++i) EXPECT_NEAR(st.dof[i], fresh.dof[i], kAngleTol) << "dof " << i;
   for (std::size_t b = 0; b < m->bone_count; ++b) {
