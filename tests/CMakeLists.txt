@@ -32,7 +32,7 @@ if(OSTEON_BUILD_TESTS)
   target_compile_definitions(osteon_anatomy_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   osteon_add_test(osteon_drivers_tests
     SOURCES drivers/socketcan_test.cpp drivers/hid_test.cpp drivers/gpio_test.cpp
-            drivers/mock_transports_test.cpp
+            drivers/mock_transports_test.cpp drivers/gpio_link_test.cpp
     LIBS osteon::drivers osteon::hil_mocks LABELS unit)
   # Its own executable: it replaces the global operator new / delete.
   osteon_add_test(osteon_drivers_alloc_tests SOURCES drivers/alloc_test.cpp support/alloc_guard.cpp
@@ -41,7 +41,7 @@ if(OSTEON_BUILD_TESTS)
   add_subdirectory(viz)
   if(OSTEON_BUILD_APPS)
     osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp bridge/pipeline_test.cpp
-      bridge/config_test.cpp
+      bridge/config_test.cpp bridge/budget_test.cpp bridge/loop_thread_test.cpp
       LIBS osteon::bridge osteon::hil_mocks nlohmann_json::nlohmann_json LABELS unit)
     target_compile_definitions(osteon_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
@@ -70,7 +70,8 @@ if(OSTEON_BUILD_TESTS)
     LIBS osteon::firmware_bridge osteon::hil_mocks LABELS unit)
   target_compile_definitions(osteon_firmware_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Its own executable: it replaces the global operator new / delete.
-  osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp
+  osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp hil_mocks/storm_test.cpp
+    hil_mocks/seccomp_test.cpp support/seccomp_filter.cpp
     LIBS osteon::bridge osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy
          nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(osteon_mannequin_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -29,6 +29,11 @@
 #include <vector>
 #include <thread>
 #include <unistd.h>
+#include <poll.h>
+#include <pthread.h>
+#include <sys/signalfd.h>
+#include <cerrno>
+#include <cstring>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -208,6 +213,27 @@ extern "C" void on_signal(int sig) {
   }
 }
 
+// `osteon run` / `demo`: SIGINT, SIGTERM and SIGHUP are blocked in every thread before the first
+// one starts (the transports' link threads start at load), and this thread takes them from a
+// signalfd: no signal handler runs on the real-time thread, or on any other.
+sigset_t run_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  return set;
+}
+void block_run_signals() {
+  const sigset_t set = run_signals();
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+// The signals queued on `fd` (non-blocking) into g_stop / g_reload.
+void take_signals(int fd) {
+  signalfd_siginfo si{};
+  while (::read(fd, &si, sizeof(si)) == static_cast<ssize_t>(sizeof(si))) on_signal(static_cast<int>(si.ssi_signo));
+}
+
 std::string fmt_ns(std::int64_t ns) {
   if (ns < 10'000) return fmt::format("{} ns", ns);
   if (ns < 10'000'000) return fmt::format("{:.1f} us", static_cast<double>(ns) / 1e3);
@@ -234,9 +260,17 @@ void print_rt_log(osteon::RtLog& log, bool tty) {
 // snapshot), handles signals, and prints the summary with the wake-up latency histogram.
 int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   osteon::Mannequin& m = p->mannequin();
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  std::signal(SIGHUP, on_signal);
+  block_run_signals();  // (already blocked before the load; kept for a caller that did not)
+  const sigset_t signals = run_signals();
+  const int sigfd = ::signalfd(-1, &signals, SFD_NONBLOCK | SFD_CLOEXEC);
+  if (sigfd < 0) {
+    fmt::print(stderr, "osteon: signalfd: {}\n", std::strerror(errno));
+    return 1;
+  }
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } sigfd_closer{sigfd};
   const std::uint64_t max_cycles =
       a.seconds > 0 ? static_cast<std::uint64_t>(std::llround(a.seconds * m.loop.rate_hz)) : 0;
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
@@ -261,8 +295,10 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   auto last = std::chrono::steady_clock::now();
   auto snap = std::make_unique<osteon::CycleSnapshot>();
   while (p->running()) {
+    take_signals(sigfd);
     if (g_stop.load()) p->stop();
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    pollfd pfd{sigfd, POLLIN, 0};
+    (void)::poll(&pfd, 1, 100);  // 100 ms, or at once on a signal
     print_rt_log(p->log(), tty);
     if (g_reload.exchange(false)) {
       auto ok = p->reload_calibration();
@@ -457,6 +493,7 @@ int main(int argc, char** argv) {
     }
     // kind = "mock" transports (the demo's) are the mock mannequin; the others the real drivers.
     osteon::MockMannequinTransports transports;
+    if (*demo || *run) block_run_signals();  // before any thread starts
     if (*demo) {
       auto p = osteon::Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &transports);
       if (!p) return report(p.error());

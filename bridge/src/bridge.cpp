@@ -50,6 +50,12 @@ Json link_json(std::string_view kind, const LinkCounters& c) {
   return Json{{"kind", kind}, {"received", c.received}, {"dropped", c.dropped}, {"errors", c.errors},
               {"reconnects", c.reconnects}};
 }
+// The work budget of a source and how often a receive stopped at it (README, "Work budgets").
+void add_budget(Json& j, const LinkCounters& c, Json budget) {
+  j["budget_stops"] = c.budget_stops;
+  j["error_budget_stops"] = c.error_budget_stops;
+  j["budget"] = std::move(budget);
+}
 void add_integrity(Json& j, const IntegrityCounters& c) {
   j["accepted"] = c.accepted;
   j["repeated"] = c.repeated;
@@ -71,8 +77,10 @@ std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* r
 
 class CanSource final : public Source {
  public:
-  CanSource(std::string what, std::unique_ptr<CanTransport> t, CanDecoder d, std::string interface)
-      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), interface_(std::move(interface)) {}
+  CanSource(std::string what, std::unique_ptr<CanTransport> t, CanDecoder d, std::string interface,
+            const CanBudget& budget = {})
+      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), interface_(std::move(interface)),
+        budget_(budget), frames_(budget.frames) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
     const std::size_t k = receive_can(*t_, frames_, recorder_, index_, now);
@@ -86,6 +94,7 @@ class CanSource final : public Source {
   std::string stats_json() const override {
     const auto& c = d_.counters();
     Json j = link_json("can", t_->counters());
+    add_budget(j, t_->counters(), Json{{"max_frames", budget_.frames}, {"max_error_frames", budget_.error_frames}});
     j["frames"] = c.frames;
     j["decoded"] = c.decoded;
     j["unknown_id"] = c.unknown_id;
@@ -101,14 +110,16 @@ class CanSource final : public Source {
   std::unique_ptr<CanTransport> t_;
   CanDecoder d_;
   std::string interface_;
-  std::array<CanFrame, 64> frames_{};
+  CanBudget budget_;
+  std::vector<CanFrame> frames_;  // budget_.frames: the most one cycle takes
 };
 
 class HidSource final : public Source {
  public:
   // remap: the reference map's joint k -> remap[k] (empty: the map's channels as they are).
-  HidSource(std::string what, std::unique_ptr<HidTransport> t, HidDecoder d, std::vector<std::uint16_t> remap)
-      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), remap_(std::move(remap)) {}
+  HidSource(std::string what, std::unique_ptr<HidTransport> t, HidDecoder d, std::vector<std::uint16_t> remap,
+            std::size_t max_reports = kDefaultMaxReports)
+      : what_(std::move(what)), t_(std::move(t)), d_(std::move(d)), remap_(std::move(remap)), reports_(max_reports) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
     t_->advance(now);
@@ -137,6 +148,7 @@ class HidSource final : public Source {
   std::string stats_json() const override {
     const auto& c = d_.counters();
     Json j = link_json("hid", t_->counters());
+    add_budget(j, t_->counters(), Json{{"max_reports", reports_.size()}});
     j["reports"] = c.reports;
     j["decoded"] = c.decoded;
     j["unknown_report"] = c.unknown_report;
@@ -150,17 +162,21 @@ class HidSource final : public Source {
   std::unique_ptr<HidTransport> t_;
   HidDecoder d_;
   std::vector<std::uint16_t> remap_;
-  std::array<HidReport, 32> reports_{};
+  std::vector<HidReport> reports_;  // max_reports: the most one cycle takes
 };
 
 class GpioSource final : public Source {
  public:
-  GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<QuadratureDecoder> q)
-      : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)) {}
+  GpioSource(std::string what, std::unique_ptr<GpioTransport> t, std::vector<QuadratureDecoder> q,
+             std::size_t max_edges = kDefaultMaxEdges)
+      : what_(std::move(what)), t_(std::move(t)), q_(std::move(q)), edges_(max_edges) {}
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     t_->advance(now);
     const std::size_t k = t_->receive(edges_);
     if (recorder_ != nullptr) recorder_->gpio(index_, std::span<const GpioEdge>(edges_.data(), k));
+    // A lost chip (link down or closed) says nothing about where the encoders are: no reading,
+    // so their channels go stale per the rig's policy until the chip is back.
+    if (!link_receives(t_->state())) return 0;
     std::size_t n = 0;
     for (auto& d : q_) {
       d.on_edges(std::span<const GpioEdge>(edges_.data(), k));
@@ -181,6 +197,8 @@ class GpioSource final : public Source {
                          {"illegal", c.illegal}, {"missed_edges", c.missed_edges}, {"index_pulses", c.index_pulses}});
     }
     Json j = link_json("gpio", t_->counters());
+    add_budget(j, t_->counters(), Json{{"max_edges", edges_.size()}});
+    j["misordered"] = t_->counters().misordered;
     j["encoders"] = std::move(enc);
     return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
@@ -189,14 +207,15 @@ class GpioSource final : public Source {
   std::string what_;
   std::unique_ptr<GpioTransport> t_;
   std::vector<QuadratureDecoder> q_;
-  std::array<GpioEdge, 1024> edges_{};
+  std::vector<GpioEdge> edges_;  // max_edges: the most one cycle takes
 };
 
 class Cia406Source final : public Source {
  public:
   Cia406Source(std::string what, std::unique_ptr<CanTransport> t, const std::vector<Cia406Config>& nodes,
-               std::string interface)
-      : what_(std::move(what)), t_(std::move(t)), interface_(std::move(interface)) {
+               std::string interface, const CanBudget& budget)
+      : what_(std::move(what)), t_(std::move(t)), interface_(std::move(interface)), budget_(budget),
+        frames_(budget.frames) {
     for (const auto& n : nodes) d_.emplace_back(n);
   }
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
@@ -220,6 +239,11 @@ class Cia406Source final : public Source {
   LinkState state() const noexcept override { return t_->state(); }
   LinkCounters counters() const noexcept override { return t_->counters(); }
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
+  std::string stats_json() const override {
+    Json j = link_json("cia406", t_->counters());
+    add_budget(j, t_->counters(), Json{{"max_frames", budget_.frames}, {"max_error_frames", budget_.error_frames}});
+    return j.dump(-1, ' ', false, Json::error_handler_t::replace);
+  }
 
  private:
   void start_all(std::int64_t now) noexcept {
@@ -230,7 +254,8 @@ class Cia406Source final : public Source {
   std::string interface_;
   std::vector<Cia406Decoder> d_;
   LinkState was_ = LinkState::closed;
-  std::array<CanFrame, 64> frames_{};
+  CanBudget budget_;
+  std::vector<CanFrame> frames_;  // budget_.frames
 };
 
 // The real drivers.
@@ -346,6 +371,31 @@ CanDecoderConfig reference_config(const std::vector<std::uint16_t>& channels, bo
   return cfg;
 }
 
+// A work budget key of a transport table (README, "Work budgets"): an integer lo..hi, or `def`.
+Result<std::size_t> budget_key(const toml::table& t, std::string_view name, std::size_t def, std::size_t lo,
+                               std::size_t hi, const Ctx& c, const std::string& key) {
+  const toml::node* n = t.get(name);
+  if (n == nullptr) return def;
+  const auto v = n->value<std::int64_t>();
+  if (!n->is_integer() || !v || *v < static_cast<std::int64_t>(lo) || *v > static_cast<std::int64_t>(hi))
+    return c.err(n, fmt::format("{}.{}", key, name), fmt::format("must be an integer {}..{} (per cycle)", lo, hi));
+  return static_cast<std::size_t>(*v);
+}
+
+Result<CanBudget> can_budget(const toml::table& t, const Ctx& c, const std::string& key, bool socketcan) {
+  CanBudget b;
+  auto frames = budget_key(t, "max_frames", b.frames, 1, kMaxFramesLimit, c, key);
+  if (!frames) return std::unexpected(frames.error());
+  b.frames = *frames;
+  if (!socketcan && t.get("max_error_frames") != nullptr)
+    return c.err(t.get("max_error_frames"), key + ".max_error_frames",
+                 "only a SocketCAN transport (kind = \"can\" or \"cia406\") has error frames");
+  auto errors = budget_key(t, "max_error_frames", b.error_frames, 1, kMaxErrorFramesLimit, c, key);
+  if (!errors) return std::unexpected(errors.error());
+  b.error_frames = static_cast<std::uint32_t>(*errors);
+  return b;
+}
+
 Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t index, const SkeletonModel& m,
                                             const Ctx& c, bool open, TransportFactory& tf) {
   const std::string key = fmt::format("transports[{}]", index);
@@ -353,6 +403,8 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
   if (!kind) return c.err(&t, key + ".kind", "missing: \"mock\", \"can\", \"hid\" or \"gpio\"");
   const bool fd = t["fd"].value_or(false);
   if (*kind == "mock" || *kind == "can") {
+    auto budget = can_budget(t, c, key, *kind == "can");
+    if (!budget) return std::unexpected(budget.error());
     const std::string protocol = t["protocol"].value_or(std::string("reference"));
     CanDecoderConfig cfg;
     std::string dbc_text;
@@ -408,7 +460,7 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
       return std::unique_ptr<Source>(std::make_unique<CanSource>(
           fmt::format("mock mannequin ({} joints, reference protocol over an in-process {} bus)", spec.joints.size(),
                       fd ? "CAN FD" : "CAN"),
-          std::move(*tr), std::move(*dec), "mock0"));
+          std::move(*tr), std::move(*dec), "mock0", *budget));
     }
     const auto iface = t["interface"].value<std::string>();
     if (!iface) return c.err(&t, key + ".interface", "missing (e.g. \"can0\", \"vcan0\")");
@@ -416,12 +468,15 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     SocketCanOptions so;
     so.interface = *iface;
     so.fd = fd;
+    so.max_error_frames = budget->error_frames;
     auto tr = tf.can(index, so);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<CanSource>(fmt::format("SocketCAN {}{}", *iface, fd ? " (FD)" : ""),
-                                                                std::move(*tr), std::move(*dec), *iface));
+                                                                std::move(*tr), std::move(*dec), *iface, *budget));
   }
   if (*kind == "hid") {
+    auto max_reports = budget_key(t, "max_reports", kDefaultMaxReports, 1, kMaxReportsLimit, c, key);
+    if (!max_reports) return std::unexpected(max_reports.error());
     std::string map_text(reference_hid_map_text());
     std::string map_name = "<reference hid map>";
     if (auto f = t["map"].value<std::string>()) {
@@ -460,9 +515,12 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     auto tr = tf.hid(index, ho);
     if (!tr) return std::unexpected(tr.error());
     return std::unique_ptr<Source>(std::make_unique<HidSource>("HID " + (ho.path.empty() ? t["device"].value_or(std::string()) : ho.path),
-                                                                std::move(*tr), HidDecoder(std::move(*map)), std::move(remap)));
+                                                                std::move(*tr), HidDecoder(std::move(*map)), std::move(remap),
+                                                                *max_reports));
   }
   if (*kind == "cia406") {
+    auto budget = can_budget(t, c, key, true);
+    if (!budget) return std::unexpected(budget.error());
     const auto iface = t["interface"].value<std::string>();
     if (!iface) return c.err(&t, key + ".interface", "missing (e.g. \"can0\")");
     const toml::array* nodes = t["nodes"].as_array();
@@ -487,12 +545,15 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!open) return std::unique_ptr<Source>();
     SocketCanOptions so;
     so.interface = *iface;
+    so.max_error_frames = budget->error_frames;
     auto tr = tf.can(index, so);
     if (!tr) return std::unexpected(tr.error());
     return make_cia406_source(fmt::format("CiA 406 encoders on {} ({} nodes)", *iface, cfgs.size()), std::move(*tr),
-                              cfgs, *iface);
+                              cfgs, *iface, *budget);
   }
   if (*kind == "gpio") {
+    auto max_edges = budget_key(t, "max_edges", kDefaultMaxEdges, 1, kMaxEdgesLimit, c, key);
+    if (!max_edges) return std::unexpected(max_edges.error());
     const auto chip = t["chip"].value<std::string>();
     if (!chip) return c.err(&t, key + ".chip", "missing (e.g. \"gpiochip0\")");
     const toml::array* enc = t["encoders"].as_array();
@@ -523,7 +584,8 @@ Result<std::unique_ptr<Source>> make_source(const toml::table& t, std::size_t in
     if (!open) return std::unique_ptr<Source>();
     auto tr = tf.gpio(index, go);
     if (!tr) return std::unexpected(tr.error());
-    return std::unique_ptr<Source>(std::make_unique<GpioSource>("GPIO " + *chip, std::move(*tr), std::move(decoders)));
+    return std::unique_ptr<Source>(
+        std::make_unique<GpioSource>("GPIO " + *chip, std::move(*tr), std::move(decoders), *max_edges));
   }
   return c.err(t.get("kind"), key + ".kind", "must be \"mock\", \"can\", \"hid\", \"gpio\" or \"cia406\"");
 }
@@ -779,8 +841,9 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
 std::unique_ptr<TransportFactory> replay_transports(Replay& replay) { return std::make_unique<ReplayTransports>(replay); }
 
 std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
-                                           const std::vector<Cia406Config>& nodes, std::string interface) {
-  return std::make_unique<Cia406Source>(std::move(what), std::move(link), nodes, std::move(interface));
+                                           const std::vector<Cia406Config>& nodes, std::string interface,
+                                           const CanBudget& budget) {
+  return std::make_unique<Cia406Source>(std::move(what), std::move(link), nodes, std::move(interface), budget);
 }
 
 Result<void> reload_calibration(Mannequin& m) {
@@ -973,6 +1036,7 @@ std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<con
   for (const auto& e : link_events)
     events.push_back(Json{{"t_ns", e.t_ns}, {"source", e.source}, {"state", link_state_name(e.state)}});
   j["link_events"] = std::move(events);
+  j["sleep_errors"] = stats.sleep_errors.load();  // (added fields go last: the order stays)
   return j.dump(1, ' ', false, Json::error_handler_t::replace) + "\n";  // (bytes that are not UTF-8: U+FFFD)
 }
 
@@ -1003,6 +1067,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   }
   for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
   m.snapshot->loop.rate_hz = o.rate_hz;  // (the cycle leaves it as it is)
+  if (x.on_thread_start) x.on_thread_start();
   if (ready != nullptr) ready->store(true, std::memory_order_release);
   std::array<Reading, 1024> readings{};
   std::array<LinkState, 64> link{};
@@ -1014,7 +1079,14 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   while (!stop.load(std::memory_order_relaxed) && (max_cycles == 0 || stats.cycles.load(std::memory_order_relaxed) < max_cycles)) {
     next += period;
     const timespec ts = to_ts(next);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    int rc = 0;
+    while ((rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr)) == EINTR) {
+    }
+    if (rc != 0) {  // EINVAL, EFAULT, ENOTSUP: not slept; re-anchor on the clock, count, log
+      const std::uint64_t k = stats.sleep_errors.fetch_add(1, std::memory_order_relaxed);
+      if (x.log != nullptr && (k == 0 || k % 1000 == 0))
+        x.log->log(now_ns(), "clock_nanosleep failed (error {}, #{}): schedule re-anchored", rc, k + 1);
+      next = now_ns();
     }
     const std::int64_t wake = now_ns();
     const std::int64_t latency = wake - next;
@@ -1059,6 +1131,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
     faulted_before = st.counters.faulted_channels;
     stats.cycles.fetch_add(1, std::memory_order_relaxed);
   }
+  if (x.on_thread_stop) x.on_thread_stop();
   return warnings;
 }
 

@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <csignal>
+#include <pthread.h>
 #include <exception>
 
 namespace osteon {
@@ -98,6 +100,15 @@ Result<SnapshotChannel*> Pipeline::add_snapshot_reader() noexcept {
   });
 }
 
+Result<void> Pipeline::on_loop_thread(std::function<void()> start, std::function<void()> stop) noexcept {
+  return guarded("on_loop_thread", [&]() -> Result<void> {
+    if (auto ok = not_running("on_loop_thread"); !ok) return ok;
+    on_thread_start_ = std::move(start);
+    on_thread_stop_ = std::move(stop);
+    return {};
+  });
+}
+
 Result<void> Pipeline::start(std::uint64_t max_cycles) noexcept { return start(m_.loop, max_cycles); }
 
 Result<void> Pipeline::start(const LoopOptions& options, std::uint64_t max_cycles) noexcept {
@@ -107,6 +118,20 @@ Result<void> Pipeline::start(const LoopOptions& options, std::uint64_t max_cycle
     LoopExtras extras;
     extras.recorder = recorder_.get();
     extras.log = &log_;
+    extras.on_thread_start = on_thread_start_;
+    extras.on_thread_stop = on_thread_stop_;
+    // The loop's threads start with every asynchronous signal blocked (a thread inherits its
+    // creator's mask): no handler ever runs on the real-time thread; the host's main thread takes
+    // its signals (`osteon run`: a signalfd). The synchronous ones (a fault, the seccomp trap)
+    // stay deliverable: blocking them would turn them into a kill.
+    sigset_t block, old;
+    sigfillset(&block);
+    for (int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP, SIGSYS, SIGABRT}) sigdelset(&block, sig);
+    pthread_sigmask(SIG_BLOCK, &block, &old);
+    struct Restore {
+      sigset_t* old;
+      ~Restore() { pthread_sigmask(SIG_SETMASK, old, nullptr); }
+    } restore{&old};
     loop_ = std::thread([this, options, max_cycles, extras] {
       // run_loop prints its warnings before the first cycle; keep them for the caller too.
       warnings_ = run_loop(m_, *state_, options, sinks_, stats_, stop_, max_cycles, extras, &ready_);

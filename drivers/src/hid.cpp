@@ -104,6 +104,7 @@ std::size_t HidapiTransport::receive(std::span<HidReport> out) noexcept {
     r.t_ns = now;
     ++n;
   }
+  if (n == out.size() && n > 0) AtomicLinkCounters::add(counters_.budget_stops);  // the rest stays queued
   AtomicLinkCounters::add(counters_.received, n);
   return n;
 }

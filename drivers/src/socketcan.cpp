@@ -14,7 +14,11 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
+#include <thread>
 
 #ifndef CAN_ERR_CRTL_ACTIVE
 #define CAN_ERR_CRTL_ACTIVE 0x40
@@ -35,8 +39,13 @@ struct SocketCanTransport::Impl {
   SocketCanOptions options;
   ifreq ifr{};  // the interface name, pre-filled for the SIOCGIF* checks while down
   std::vector<can_filter> filters;  // kept for a rebind after ENODEV
-  bool needs_rebind = false;
-  std::int64_t next_check_ns = 0;
+  std::atomic<bool> needs_rebind{false};  // receive() -> link thread
+
+  // The link thread: while the link is down, looks at the interface and rebinds (never the cycle).
+  std::mutex link_mutex;
+  std::condition_variable link_wake;
+  bool link_stop = false;
+  std::thread link_thread;
 
   std::atomic<LinkState> state{LinkState::up};
   AtomicLinkCounters counters;
@@ -63,8 +72,44 @@ struct SocketCanTransport::Impl {
     sample_offset(detail::monotonic_ns());
   }
   ~Impl() {
+    stop_link_thread();
     if (fd >= 0) ::close(fd);
   }
+  void start_link_thread() {
+    link_thread = std::thread([this] { link_loop(); });
+  }
+  void stop_link_thread() noexcept {
+    if (!link_thread.joinable()) return;
+    {
+      std::lock_guard lk(link_mutex);
+      link_stop = true;
+    }
+    link_wake.notify_all();
+    link_thread.join();
+  }
+  // Sleeps in steps of at most 10 ms (stop is seen at once through the condition variable); while
+  // the link is down, checks the interface every recheck interval, the first time at once.
+  void link_loop() {
+    const auto step = std::chrono::nanoseconds(std::min<std::int64_t>(options.recheck_interval_ns, 10'000'000));
+    std::unique_lock lk(link_mutex);
+    bool was_down = false;
+    std::int64_t next_check = 0;
+    while (!link_stop) {
+      const std::int64_t now = detail::monotonic_ns();
+      const bool down = state.load(std::memory_order_relaxed) == LinkState::down;
+      if (down && !was_down) next_check = now;
+      was_down = down;
+      if (down && now >= next_check) {
+        next_check = now + options.recheck_interval_ns;
+        lk.unlock();
+        check_interface();
+        lk.lock();
+        continue;
+      }
+      link_wake.wait_for(lk, step, [this] { return link_stop; });
+    }
+  }
+
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
 
@@ -77,23 +122,22 @@ struct SocketCanTransport::Impl {
 
   void set_state(LinkState s) noexcept { state.store(s, std::memory_order_relaxed); }
 
-  void link_lost() noexcept {
-    set_state(LinkState::down);
-    next_check_ns = 0;  // check at once on the next call, then every recheck_interval_ns
-  }
+  void link_lost() noexcept { set_state(LinkState::down); }  // the link thread takes it from here
 
   void link_back() noexcept {
-    set_state(LinkState::up);
-    AtomicLinkCounters::add(counters.reconnects);
+    // Either thread may see the link back (a frame, or IFF_UP): one reconnect is counted.
+    LinkState expected = LinkState::down;
+    if (state.compare_exchange_strong(expected, LinkState::up, std::memory_order_relaxed) ||
+        (expected == LinkState::bus_off &&
+         state.compare_exchange_strong(expected, LinkState::up, std::memory_order_relaxed)))
+      AtomicLinkCounters::add(counters.reconnects);
   }
 
-  // While down: look at the interface (ioctl, no allocation), at most every recheck interval.
-  void check_interface(std::int64_t now) noexcept {
-    if (now < next_check_ns) return;
-    next_check_ns = now + options.recheck_interval_ns;
+  // Link thread, while down: look at the interface (ioctl) and, after ENODEV, rebind.
+  void check_interface() noexcept {
     ifreq r = ifr;
     if (::ioctl(fd, SIOCGIFINDEX, &r) != 0) return;  // still gone
-    if (needs_rebind) {
+    if (needs_rebind.load(std::memory_order_relaxed)) {
       // The kernel dropped our filters with the old device: set them again, then bind.
       if (!filters.empty() &&
           ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
@@ -103,7 +147,7 @@ struct SocketCanTransport::Impl {
       addr.can_family = AF_CAN;
       addr.can_ifindex = r.ifr_ifindex;
       if (::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) return;
-      needs_rebind = false;
+      needs_rebind.store(false, std::memory_order_relaxed);
     }
     r = ifr;
     if (::ioctl(fd, SIOCGIFFLAGS, &r) == 0 && (r.ifr_flags & IFF_UP) != 0) link_back();
@@ -156,10 +200,11 @@ struct SocketCanTransport::Impl {
   std::size_t receive(std::span<CanFrame> out) noexcept {
     const std::int64_t now = detail::monotonic_ns();
     if (now - offset_sampled_ns >= kOffsetRefreshNs) sample_offset(now);
-    if (state.load(std::memory_order_relaxed) == LinkState::down) check_interface(now);
     std::size_t n = 0;
-    while (n < out.size()) {
-      const std::size_t want = std::min(kBatch, out.size() - n);
+    const std::size_t max_errors = std::max<std::uint32_t>(options.max_error_frames, 1);
+    std::size_t errors = 0;  // error frames and malformed datagrams handled in this call
+    while (n < out.size() && errors < max_errors) {
+      const std::size_t want = std::min({kBatch, out.size() - n, max_errors - errors});
       for (std::size_t i = 0; i < want; ++i) {
         msgs[i].msg_hdr.msg_controllen = kControlBytes;
         msgs[i].msg_hdr.msg_flags = 0;
@@ -173,7 +218,7 @@ struct SocketCanTransport::Impl {
         if (err == ENETDOWN) {
           link_lost();
         } else if (err == ENODEV) {
-          needs_rebind = true;
+          needs_rebind.store(true, std::memory_order_relaxed);
           link_lost();
         }
         break;
@@ -185,12 +230,14 @@ struct SocketCanTransport::Impl {
         const bool classic = bytes == CAN_MTU;
         if ((!classic && bytes != CANFD_MTU) || (h.msg_flags & MSG_TRUNC) != 0) {
           AtomicLinkCounters::add(counters.errors);  // not a CAN frame: never parsed
+          ++errors;
           continue;
         }
         const std::int64_t t = read_control(h, now);
         const canfd_frame& f = frames[i];
         if ((f.can_id & CAN_ERR_FLAG) != 0) {
           on_error_frame(f);
+          ++errors;
           continue;
         }
         const LinkState s = state.load(std::memory_order_relaxed);
@@ -207,6 +254,8 @@ struct SocketCanTransport::Impl {
       }
       if (count < want) break;
     }
+    if (n == out.size() && n > 0) AtomicLinkCounters::add(counters.budget_stops);
+    if (errors >= max_errors) AtomicLinkCounters::add(counters.error_budget_stops);
     AtomicLinkCounters::add(counters.received, n);
     return n;
   }
@@ -246,6 +295,7 @@ std::unique_ptr<SocketCanTransport> SocketCanTransport::adopt(int fd, const Sock
   impl->fd = fd;
   impl->options = options;
   std::strncpy(impl->ifr.ifr_name, options.interface.c_str(), IFNAMSIZ - 1);
+  impl->start_link_thread();
   return std::make_unique<SocketCanTransport>(std::move(impl));
 }
 
@@ -315,6 +365,7 @@ Result<std::unique_ptr<SocketCanTransport>> open_socketcan(const SocketCanOption
 
   r = impl->ifr;
   if (::ioctl(fd, SIOCGIFFLAGS, &r) == 0 && (r.ifr_flags & IFF_UP) == 0) impl->set_state(LinkState::down);
+  impl->start_link_thread();
   return std::make_unique<SocketCanTransport>(std::move(impl));
 }
 

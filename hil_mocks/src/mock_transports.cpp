@@ -171,6 +171,9 @@ std::size_t MockLink<T>::receive(std::span<T> out) noexcept {
       }
     }
   }
+  // Over the caller's budget: what is left stays queued for the next receive.
+  if (n == out.size() && n > 0 && (have_pending_ || ring_.front() != nullptr))
+    AtomicLinkCounters::add(counters_.budget_stops);
   AtomicLinkCounters::add(counters_.received, n);
   return n;
 }

@@ -174,12 +174,13 @@ TEST(PipelineStats, ATransportNameWithAQuoteAndABackslashParsesBack) {
   EXPECT_EQ(src.at("counters").at("kind").get<std::string>(), "can");
   EXPECT_GT(src["counters"].at("decoded").get<std::uint64_t>(), 0u);
   EXPECT_TRUE(j.at("link_events").is_array());
-  // The fields in the order they always had (tools read them by name; people read the file).
+  // The fields in the order they always had (tools read them by name; people read the file);
+  // fields added later come after them.
   std::vector<std::string> keys;
   const auto ordered = nlohmann::ordered_json::parse(json);
   for (auto it = ordered.begin(); it != ordered.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"cycles", "overruns", "readings", "stale_channels", "faulted_channels",
-                                            "sources", "link_events"}));
+                                            "sources", "link_events", "sleep_errors"}));
 }
 
 // An embedder's Source: its describe() and stats_json() are its own text.

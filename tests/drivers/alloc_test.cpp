@@ -33,6 +33,41 @@ TEST(AllocGuard, DetectsAnAllocation) {
   EXPECT_GE(seen, 1u);
 }
 
+// Aligned operator new / delete and the C allocator are seen too (hidapi and libgpiod allocate
+// in C). In a sanitizer build without malloc/free hooks only the C part is skipped, saying so.
+TEST(AllocGuard, CountsAlignedNewAndTheCAllocator) {
+  // Through an opaque use: the compiler may elide an unused new/delete or malloc/free pair.
+  auto keep = [](void* p) { asm volatile("" : : "r"(p) : "memory"); };
+  std::size_t aligned = 0, c_calls = 0;
+  {
+    Guard g;
+    void* w = ::operator new(256, std::align_val_t{64});
+    keep(w);
+    ::operator delete(w, std::align_val_t{64});
+    aligned = Guard::count();
+  }
+  EXPECT_EQ(aligned, 2u);  // the new and the delete, once each
+  if (!Guard::counts_c_allocations()) GTEST_SKIP() << "sanitizer without malloc/free hooks: C allocations not counted";
+  {
+    Guard g;
+    void* p = std::malloc(100);
+    keep(p);
+    p = std::realloc(p, 200);
+    keep(p);
+    std::free(p);
+    void* q = std::calloc(4, 8);
+    keep(q);
+    std::free(q);
+    void* r = nullptr;
+    const int rc = ::posix_memalign(&r, 64, 100);
+    keep(r);
+    std::free(r);
+    EXPECT_EQ(rc, 0);
+    c_calls = Guard::count();
+  }
+  EXPECT_GE(c_calls, 7u);  // malloc, realloc, free, calloc, free, posix_memalign, free
+}
+
 TEST(AllocMocks, ReceiveOfEveryMockWithEveryFaultAllocatesNothing) {
   osteon::MockCanBus can(64);
   osteon::MockHidDevice hid(64);

@@ -74,11 +74,11 @@ TEST(CanVcan, ClassicAndFdFramesRoundTripOnVcan0) {
 struct Pair {
   int peer = -1;
   std::unique_ptr<osteon::SocketCanTransport> t;
-  Pair() {
+  explicit Pair(osteon::SocketCanOptions o = {.interface = "pair0"}) {
     int fds[2];
     EXPECT_EQ(::socketpair(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK, 0, fds), 0);
     peer = fds[1];
-    t = osteon::SocketCanTransport::adopt(fds[0], {.interface = "pair0"});
+    t = osteon::SocketCanTransport::adopt(fds[0], o);
   }
   ~Pair() { ::close(peer); }
   Pair(const Pair&) = delete;
@@ -187,6 +187,58 @@ TEST(CanReceive, ManyFramesAcrossBatchesAndShortSpans) {
   ASSERT_EQ(p.t->receive(out), 27u);
   EXPECT_EQ(out[26].id, 99u);
   EXPECT_EQ(p.t->receive(std::span<CanFrame>{}), 0u);
+}
+
+// Work budget: an error-frame storm with the mannequin's frames mixed in. Each receive() handles
+// at most max_error_frames error frames and malformed datagrams and at most out.size() frames;
+// the rest stays queued (nothing is lost: every own frame arrives, in order, over later calls).
+TEST(CanBudget, ErrorFrameStormIsBoundedPerReceiveAndTheRestStaysQueued) {
+  osteon::SocketCanOptions o{.interface = "pair0"};
+  o.max_error_frames = 10;
+  Pair p(o);
+  const std::array<std::uint8_t, 5> tiny{1, 2, 3, 4, 5};
+  std::uint32_t own = 0;
+  for (int i = 0; i < 120; ++i) {
+    if (i % 12 == 0) {
+      p.classic(0x200U + own, 1, static_cast<std::uint8_t>(own));
+      ++own;
+    } else if (i % 12 == 5) {
+      p.raw(tiny.data(), tiny.size());  // malformed: counts against the error budget too
+    } else {
+      p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, CAN_ERR_CRTL_RX_WARNING);
+    }
+  }
+  ASSERT_EQ(own, 10u);
+  std::array<CanFrame, 4> out{};
+  std::uint32_t got = 0;
+  std::uint64_t errors_before = 0;
+  int calls = 0;
+  for (; calls < 100; ++calls) {
+    const std::size_t k = p.t->receive(out);
+    ASSERT_LE(k, out.size());
+    for (std::size_t i = 0; i < k; ++i, ++got) EXPECT_EQ(out[i].id, 0x200u + got);  // in order, none lost
+    const std::uint64_t errors = p.t->counters().errors;
+    EXPECT_LE(errors - errors_before, 10u) << "call " << calls;  // at most its error budget
+    const bool idle = k == 0 && errors == errors_before;
+    errors_before = errors;
+    if (idle) break;  // the queue is empty
+  }
+  EXPECT_EQ(got, own);
+  EXPECT_EQ(p.t->counters().errors, 110u);  // every error frame and malformed datagram, counted once
+  EXPECT_GE(calls, 11);                     // 110 error datagrams at <= 10 a call
+  EXPECT_GE(p.t->counters().error_budget_stops, 10u);
+  EXPECT_EQ(p.t->counters().dropped, 0u);
+}
+
+TEST(CanBudget, AFullSpanStopsTheReceiveAndIsCounted) {
+  Pair p;
+  for (std::uint32_t i = 0; i < 10; ++i) p.classic(i, 1, static_cast<std::uint8_t>(i));
+  std::array<CanFrame, 4> out{};
+  EXPECT_EQ(p.t->receive(out), 4u);
+  EXPECT_EQ(p.t->receive(out), 4u);
+  EXPECT_EQ(p.t->receive(out), 2u);
+  EXPECT_EQ(p.t->counters().budget_stops, 2u);
+  EXPECT_EQ(p.t->counters().error_budget_stops, 0u);
 }
 
 TEST(CanSend, WritesClassicFramesAndRefusesOversizedOnes) {

@@ -18,6 +18,7 @@
 #include <array>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,6 +27,22 @@
 namespace osteon {
 
 inline constexpr std::string_view kMannequinFormat = "osteon-mannequin/1";
+
+// ---- work budgets (README, "Work budgets"; docs/mannequin-config.md) ----
+// The most one source handles in one cycle; what is over budget stays in the kernel's (or the
+// mock's) queue for the next cycle. Keys of a [[transports]] table: max_frames and
+// max_error_frames (kind "can", "cia406"; max_frames also "mock"), max_reports ("hid"),
+// max_edges ("gpio"). The defaults are sized for the mannequins of examples/ at 1 kHz.
+struct CanBudget {
+  std::size_t frames = 64;          // data frames a cycle (a full 1 Mbit/s bus: ~9 a millisecond)
+  std::uint32_t error_frames = 32;  // error frames + malformed datagrams a cycle (SocketCAN)
+};
+inline constexpr std::size_t kDefaultMaxReports = 32;  // HID reports a cycle (USB HS: 8 a millisecond)
+inline constexpr std::size_t kDefaultMaxEdges = 256;   // GPIO edges a cycle (4 encoders: ~33 at 2 rev/s)
+inline constexpr std::size_t kMaxFramesLimit = 256;    // config limits (the cycle's 1,024 readings)
+inline constexpr std::uint32_t kMaxErrorFramesLimit = 1024;
+inline constexpr std::size_t kMaxReportsLimit = 256;
+inline constexpr std::size_t kMaxEdgesLimit = 4096;
 
 // Reads every transport it owns without blocking and decodes into readings.
 class Source {
@@ -177,7 +194,7 @@ struct ConfigReport {
 // the heartbeat as freshness, the position from TPDO1. (Exposed for tests with a mock bus.)
 [[nodiscard]] std::unique_ptr<Source> make_cia406_source(std::string what, std::unique_ptr<CanTransport> link,
                                                          const std::vector<Cia406Config>& nodes,
-                                                         std::string interface = "can0");
+                                                         std::string interface = "can0", const CanBudget& budget = {});
 
 // Reloads the calibration file into a copy of the model and installs it for the next cycle.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
@@ -212,6 +229,9 @@ struct LoopStats {
   // its pose was handed to the sinks.
   LatencyHistogram handoff;
   std::atomic<std::int64_t> worst_handoff_ns{0};
+  // clock_nanosleep failures other than EINTR (the cycle re-anchors its schedule on the clock and
+  // goes on; the first and every 1000th are logged).
+  std::atomic<std::uint64_t> sleep_errors{0};
 };
 
 // Optional extras of a run: a recorder, the real-time log, raw sample buffers (the bench).
@@ -220,6 +240,10 @@ struct LoopExtras {
   RtLog* log = nullptr;
   std::span<std::int64_t> latency_samples;  // wake-up latency of cycle k, while k < size
   std::span<std::int64_t> handoff_samples;  // reading -> hand-off of the k-th cycle with readings
+  // Called on the loop's thread after its set-up (scheduler, affinity, memory lock), before the
+  // first cycle, and after the last one (tests: a per-thread seccomp filter). May be empty.
+  std::function<void()> on_thread_start;
+  std::function<void()> on_thread_stop;
 };
 
 // Called once per cycle from the real-time thread after step: must not block or allocate.

@@ -13,6 +13,7 @@
 
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -47,6 +48,9 @@ class Pipeline {
   // A snapshot reader of its own for one consumer thread (the DDS output, the operator page):
   // take() the newest snapshot, read front(). Lock-free, never slows the cycle.
   [[nodiscard]] Result<SnapshotChannel*> add_snapshot_reader() noexcept;
+  // Called on the loop's own thread once it is set up, before its first cycle, and after its
+  // last (the Seccomp tests install a per-thread syscall filter there). Before start() only.
+  [[nodiscard]] Result<void> on_loop_thread(std::function<void()> start, std::function<void()> stop = {}) noexcept;
 
   // ---- its own real-time loop thread ----
   // Starts the loop (the config's [loop]: rate, SCHED_FIFO priority, CPU, mlockall) for
@@ -105,6 +109,7 @@ class Pipeline {
   std::mutex latest_mutex_;
   std::vector<std::string> warnings_;
   std::vector<LinkEvent> link_events_;
+  std::function<void()> on_thread_start_, on_thread_stop_;
   std::atomic<bool> stop_{false}, running_{false}, started_{false}, ready_{false};
   std::thread loop_, watcher_;
   std::array<Reading, 1024> readings_{};

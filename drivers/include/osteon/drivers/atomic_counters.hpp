@@ -14,6 +14,9 @@ struct AtomicLinkCounters {
   std::atomic<std::uint64_t> dropped{0};
   std::atomic<std::uint64_t> errors{0};
   std::atomic<std::uint64_t> reconnects{0};
+  std::atomic<std::uint64_t> budget_stops{0};
+  std::atomic<std::uint64_t> error_budget_stops{0};
+  std::atomic<std::uint64_t> misordered{0};
 
   // noexcept, no allocation, lock-free
   static void add(std::atomic<std::uint64_t>& c, std::uint64_t n = 1) noexcept {
@@ -21,7 +24,9 @@ struct AtomicLinkCounters {
   }
   [[nodiscard]] LinkCounters snapshot() const noexcept {
     return {received.load(std::memory_order_relaxed), dropped.load(std::memory_order_relaxed),
-            errors.load(std::memory_order_relaxed), reconnects.load(std::memory_order_relaxed)};
+            errors.load(std::memory_order_relaxed), reconnects.load(std::memory_order_relaxed),
+            budget_stops.load(std::memory_order_relaxed), error_budget_stops.load(std::memory_order_relaxed),
+            misordered.load(std::memory_order_relaxed)};
   }
 };
 

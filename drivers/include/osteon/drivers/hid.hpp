@@ -6,6 +6,8 @@
 // (backoff_min_ns, doubling, capped at backoff_max_ns). The new device is handed to the cycle
 // through an atomic pointer: receive() takes no lock and never waits for the thread.
 //
+// Work budget: at most out.size() reports per receive(); the rest stays in hidraw's queue
+// (counters().budget_stops counts the receives that stopped there).
 // States: up (device open) -> down (lost; reconnecting) -> up (counters().reconnects + 1).
 // Destruction stops and joins the reconnect thread, then closes whatever device is open (it waits
 // for an open() in progress to return).

@@ -7,12 +7,20 @@
 // and counters().errors and are never returned as data) -> up again on CAN_ERR_RESTARTED, on
 // "back to error active", or on the next data frame after bus-off. ENETDOWN (ip link set down)
 // -> down; the socket stays bound (Linux keeps a raw CAN socket bound across down/up and reports
-// ENETDOWN once), and receive() checks the interface's IFF_UP flag at most every
-// `recheck_interval_ns` and returns to up when it is set again or when a frame arrives. If the
-// interface disappears (ENODEV: a USB adapter unplugged) the kernel unbinds the socket and forgets
-// its filters; receive() then re-applies the filters and rebinds, rate-limited the same way.
-// Caveat: that rebind (setsockopt + bind) takes the kernel's rtnl lock, so on this rare recovery
-// path a receive() can wait briefly in the kernel; the steady path and the down/up path do not.
+// ENETDOWN once). A link thread of the transport (never the real-time one) then checks the
+// interface's IFF_UP flag (ioctl) every `recheck_interval_ns` and returns the link to up when it is
+// set again; a frame arriving does the same from receive(). If the interface disappears (ENODEV:
+// a USB adapter unplugged) the kernel unbinds the socket and forgets its filters; the link thread
+// then re-applies the filters and rebinds (setsockopt + bind, which take the kernel's rtnl lock:
+// that is why they are not on the cycle's thread). receive() itself makes only recvmmsg calls and
+// reads the clock (vDSO); the hand-over is the link state, an atomic.
+//
+// Work budget: receive(out) hands out at most out.size() data frames and handles at most
+// `max_error_frames` error frames and malformed datagrams (both read from the queue); it asks the
+// kernel for at most min(32, frames left, error frames left) datagrams per call, so neither budget
+// is exceeded. What is over budget stays in the socket's queue for the next call (counted in
+// counters().budget_stops / error_budget_stops); what the kernel dropped because the queue was
+// full is counted in counters().dropped (SO_RXQ_OVFL).
 //
 // Timestamps: the kernel stamps each frame with CLOCK_REALTIME (SO_TIMESTAMPNS). They are
 // converted to CLOCK_MONOTONIC by adding (monotonic - realtime) sampled at open and re-sampled
@@ -47,6 +55,7 @@ struct SocketCanOptions {
   std::uint32_t error_mask = kCanErrCrtl | kCanErrBusOff | kCanErrRestarted;  // CAN_RAW_ERR_FILTER
   int receive_buffer_bytes = 0;          // SO_RCVBUF; 0 keeps the kernel default
   std::int64_t recheck_interval_ns = 100'000'000;  // while down: how often to look at the interface
+  std::uint32_t max_error_frames = 32;   // per receive(): error frames + malformed datagrams, >= 1
 };
 
 class SocketCanTransport final : public CanTransport {
@@ -57,7 +66,8 @@ class SocketCanTransport final : public CanTransport {
   SocketCanTransport(const SocketCanTransport&) = delete;
   SocketCanTransport& operator=(const SocketCanTransport&) = delete;
 
-  // noexcept, never blocks, no allocation, O(frames read); at most 32 frames per system call.
+  // noexcept, never blocks, no allocation, O(frames read); at most 32 frames per system call;
+  // at most out.size() data frames and options.max_error_frames error frames per call.
   std::size_t receive(std::span<CanFrame> out) noexcept override;
   // Non-blocking write of one classic frame (or FD frame when opened with fd and kCanFd is set).
   bool send(const CanFrame& frame) noexcept override;
@@ -69,7 +79,8 @@ class SocketCanTransport final : public CanTransport {
 
   // Test seam: takes ownership of an already-open datagram socket whose datagrams are
   // struct can_frame (16 bytes) or struct canfd_frame (72 bytes), e.g. one end of a
-  // socketpair(AF_UNIX, SOCK_DGRAM). No socket option is set; receive() runs the same code.
+  // socketpair(AF_UNIX, SOCK_DGRAM). No socket option is set; receive() runs the same code (and
+  // the link thread, whose ioctl on such a socket fails: a down link comes back with a frame).
   static std::unique_ptr<SocketCanTransport> adopt(int fd, const SocketCanOptions& options);
 
  private:

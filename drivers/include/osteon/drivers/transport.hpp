@@ -58,6 +58,13 @@ struct LinkCounters {
   std::uint64_t dropped = 0;    // lost before we read them (kernel overflow, SO_RXQ_OVFL, ...)
   std::uint64_t errors = 0;     // error frames, read errors
   std::uint64_t reconnects = 0; // successful reopen after a loss
+  // Work budgets (README, "Work budgets"): receive() calls that ended because `out` was full
+  // (the rest stays in the queue for the next cycle), and (CAN) because the receive's budget of
+  // error frames and malformed datagrams was used up.
+  std::uint64_t budget_stops = 0;
+  std::uint64_t error_budget_stops = 0;
+  // GPIO: edges older than the last one handed out on their line (README, "GPIO edge order").
+  std::uint64_t misordered = 0;
 };
 
 class CanTransport {
