@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 namespace {
 using osteon::LinkState;
@@ -27,6 +28,15 @@ struct Intake {
   std::int64_t worst_cycle_ns = 0;  // wall time of the slowest Pipeline::cycle call
   std::uint64_t most_items = 0;     // the most items one cycle took from the watched source
   double worst_steps = 0.0;         // |decoded - script| / resolution over fresh channels
+  std::vector<std::int64_t> cycle_ns;  // every cycle's wall time
+  // The 99th percentile of the cycles' wall times (the worst is mostly preemption on a shared machine).
+  [[nodiscard]] std::int64_t p99() const {
+    if (cycle_ns.empty()) return 0;
+    std::vector<std::int64_t> v = cycle_ns;
+    const auto k = static_cast<std::ptrdiff_t>(v.size() * 99 / 100);
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return v[static_cast<std::size_t>(k)];
+  }
 };
 
 // Cycles [from, to) ms; `source`: the transport whose per-cycle intake is watched.
@@ -40,6 +50,7 @@ Intake run(SimulatedPipeline& b, int from, int to, std::size_t source) {
     b.cycle(t);
     const auto dt = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
     r.worst_cycle_ns = std::max<std::int64_t>(r.worst_cycle_ns, dt);
+    r.cycle_ns.push_back(dt);
     const std::uint64_t now = snap.transports[source].link.received;
     r.most_items = std::max(r.most_items, now - before);
     before = now;
@@ -53,10 +64,11 @@ Intake run(SimulatedPipeline& b, int from, int to, std::size_t source) {
 }
 
 void report(const char* storm, const Intake& quiet, const Intake& storm_run) {
-  std::printf("storm-report: %-10s quiet worst cycle %8.1f us, under the storm %8.1f us (x%.1f)\n", storm,
-              static_cast<double>(quiet.worst_cycle_ns) / 1e3, static_cast<double>(storm_run.worst_cycle_ns) / 1e3,
-              quiet.worst_cycle_ns > 0 ? static_cast<double>(storm_run.worst_cycle_ns) / static_cast<double>(quiet.worst_cycle_ns)
-                                       : 0.0);
+  const auto us = [](std::int64_t ns) { return static_cast<double>(ns) / 1e3; };
+  std::printf("storm-report: %-5s worst cycle quiet %9.1f us, storm %9.1f us | p99 quiet %7.1f us, storm %7.1f us "
+              "(x%.1f)\n",
+              storm, us(quiet.worst_cycle_ns), us(storm_run.worst_cycle_ns), us(quiet.p99()), us(storm_run.p99()),
+              quiet.p99() > 0 ? static_cast<double>(storm_run.p99()) / static_cast<double>(quiet.p99()) : 0.0);
 }
 
 TEST(StormCan, AHundredThousandForeignAndErrorFramesAreTakenAtMostABudgetACycle) {
