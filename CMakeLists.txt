@@ -56,6 +56,18 @@ else()
   message(STATUS "OpenIGTLink output: no (OSTEON_WITH_OPENIGTLINK=OFF)")
 endif()
 
+# Eclipse Cyclone DDS (cyclonedds-dev, with idlc from cyclonedds-tools): the DDS output and
+# `osteon watch` (README, "DDS"). ON when found, native and cross (the CMake package finds the
+# host's /usr/bin/idlc itself when cross compiling).
+find_package(CycloneDDS QUIET)
+option(OSTEON_WITH_DDS "Build the DDS output and osteon watch (Cyclone DDS)" ${CycloneDDS_FOUND})
+if(OSTEON_WITH_DDS)
+  find_package(CycloneDDS REQUIRED)
+  message(STATUS "DDS output: yes (Cyclone DDS ${CycloneDDS_VERSION})")
+else()
+  message(STATUS "DDS output: no (OSTEON_WITH_DDS=OFF)")
+endif()
+
 add_subdirectory(rt_core)
 add_subdirectory(anatomy)
 add_subdirectory(viz)
@@ -63,6 +75,9 @@ add_subdirectory(drivers)
 add_subdirectory(firmware_bridge)
 add_subdirectory(outputs)
 add_subdirectory(bridge)
+if(OSTEON_WITH_DDS)
+  add_subdirectory(dds)
+endif()
 add_subdirectory(hil_mocks)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)

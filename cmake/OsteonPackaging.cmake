@@ -74,6 +74,9 @@ zlib1g (>= 1:1.2.3.3.dfsg-1), libstdc++6 (>= 12), libgcc-s1 (>= 3.0), libc6 (>= 
 if(OSTEON_WITH_OPENIGTLINK)  # native builds only (libopenigtlink-dev has no foreign-arch copy)
   string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libopenigtlink1.11 (>= 1.11.0)")
 endif()
+if(OSTEON_WITH_DDS)  # the DDS output: libddsc.so.0debian
+  string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libddsc0debian (>= 0.10.2)")
+endif()
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 
 # Everything `cmake --install` installs, plus the unit's component.

@@ -9,3 +9,10 @@ osteon_target_warnings(osteon)
 # which keeps the Debian package's Depends exact.
 target_link_options(osteon PRIVATE -Wl,--as-needed)
 install(TARGETS osteon EXPORT osteonTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The DDS output and `osteon watch` (OSTEON_WITH_DDS); --version says whether they are in.
+if(OSTEON_WITH_DDS)
+  target_link_libraries(osteon PRIVATE osteon::dds)
+  target_compile_definitions(osteon PRIVATE OSTEON_HAVE_DDS=1 OSTEON_CYCLONEDDS_VERSION="${CycloneDDS_VERSION}")
+else()
+  target_compile_definitions(osteon PRIVATE OSTEON_HAVE_DDS=0)
+endif()

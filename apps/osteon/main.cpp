@@ -10,6 +10,7 @@
 //   osteon replay DIR CONFIG [--poses FILE] [--speed X | --as-fast-as-possible]
 //   osteon bench [--seconds N] [--rate HZ] [--json] [--svg FILE]
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
+//   osteon watch [--domain N] [--partition P] [--seconds S] [--json]   the mannequins on DDS
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
 #include <osteon/bridge/bridge.hpp>
 #include <osteon/bridge/bench.hpp>
@@ -22,6 +23,12 @@
 #include <osteon/viz/figure.hpp>
 #include <osteon/viz/gltf_export.hpp>
 #include <osteon/outputs/build_info.hpp>
+#if OSTEON_HAVE_DDS
+#include <osteon/dds/dds.hpp>
+#define OSTEON_DDS_SUMMARY "DDS output: yes (Eclipse Cyclone DDS " OSTEON_CYCLONEDDS_VERSION "; osteon watch)"
+#else
+#define OSTEON_DDS_SUMMARY "DDS output: no (built with OSTEON_WITH_DDS=OFF)"
+#endif
 
 #include <chrono>
 #include <csignal>
@@ -222,6 +229,7 @@ struct RunArgs {
   std::string record;          // --record DIR
   double record_max_mb = 1024;  // --record-max-mb
   std::string config_path;     // for the recording's meta
+  std::string dds_default_id;  // the DDS output's mannequin id without --dds-id / mannequin_id
 };
 
 void print_rt_log(osteon::RtLog& log, bool tty) {
@@ -246,6 +254,28 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   if (auto ok = p->add_outputs(m.outputs.merged_over(a.outputs)); !ok) return report(ok.error());
   for (const auto& o : p->outputs()->outputs())
     fmt::print(stderr, "osteon: output: {}{}\n", o->kind(), o->local_port() ? fmt::format(" on port {}", o->local_port()) : "");
+  const osteon::DdsFlags dds_flags = m.outputs.merged_over(a.outputs).dds;
+  if (!dds_flags.enabled && (dds_flags.domain || !dds_flags.partition.empty() || !dds_flags.mannequin_id.empty()))
+    return report({osteon::ErrorKind::invalid, "--dds-domain, --dds-partition and --dds-id need --dds (or an [outputs.dds] table)"});
+#if OSTEON_HAVE_DDS
+  // The DDS output: its own thread, reading the cycle's snapshot from its own triple buffer.
+  std::unique_ptr<osteon::DdsOutput> dds;
+  if (dds_flags.enabled) {
+    auto reader = p->add_snapshot_reader();
+    if (!reader) return report(reader.error());
+    auto o = osteon::DdsOutput::create(osteon::dds_options(dds_flags, a.dds_default_id, m.loop.rate_hz), *m.model, **reader);
+    if (!o) return report(o.error());
+    if (auto ok = (*o)->start(); !ok) return report(ok.error());
+    dds = std::move(*o);
+    const auto& d = dds->options();
+    fmt::print(stderr, "osteon: output: dds (domain {}, partition {}, id {}, world frame {}, {:.0f} Hz)\n", d.domain,
+               d.partition.empty() ? "(default)" : d.partition, d.mannequin_id, d.world_frame,
+               d.rate_hz > 0 && d.rate_hz < d.loop_rate_hz ? d.rate_hz : d.loop_rate_hz);
+  }
+#else
+  if (dds_flags.enabled)
+    return report({osteon::ErrorKind::invalid, "--dds / [outputs.dds]: this osteon was built without DDS (OSTEON_WITH_DDS=OFF)"});
+#endif
   if (!a.record.empty()) {
     osteon::RecorderOptions ro;
     ro.dir = a.record;
@@ -283,6 +313,17 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   }
   p->stop();  // joins the loop, stops the recorder, the outputs send what is queued
   print_rt_log(p->log(), tty);
+#if OSTEON_HAVE_DDS
+  if (dds) {
+    dds->stop();
+    const auto c = dds->counters();
+    fmt::print(stderr, "osteon: output dds: {} published, {} skipped, {} decimated, {} write errors, {} deadlines missed; "
+               "thread CPU {:.1f} ms ({:.2f}% of {:.1f} s)\n", c.published, c.skipped, c.decimated, c.write_errors,
+               c.deadlines_missed, static_cast<double>(c.thread_cpu_ns) * 1e-6,
+               c.thread_wall_ns > 0 ? 100.0 * static_cast<double>(c.thread_cpu_ns) / static_cast<double>(c.thread_wall_ns) : 0.0,
+               static_cast<double>(c.thread_wall_ns) * 1e-9);
+  }
+#endif
   if (auto* rec = p->recorder()) {
     const auto rc = rec->counters();
     fmt::print(stderr, "osteon: recording {}: {} cycles, {} items, {} lost, {:.1f} MB{}\n", a.record, rc.cycles, rc.items, rc.lost,
@@ -353,7 +394,7 @@ int run_replay_cmd(const std::string& dir, const std::string& config, double spe
 int main(int argc, char** argv) {
   CLI::App app{"osteon: a patient mannequin drives the virtual skeleton"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary);
+  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary + "\n" + OSTEON_DDS_SUMMARY);
 
   FramesArgs fa;
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");
@@ -401,6 +442,15 @@ int main(int argc, char** argv) {
     sc->add_option("--shm", ra.outputs.shm, "publish to POSIX shared memory /osteon-NAME (osteon_client.h)");
   };
   add_output_flags(demo);
+  auto add_dds_flags = [&](CLI::App* sc) {
+    sc->add_flag("--dds", ra.outputs.dds.enabled, "publish on DDS: osteon/skeleton, osteon/description, ROS 2's rt/tf and rt/tf_static");
+    sc->add_option_function<std::uint32_t>("--dds-domain", [&](const std::uint32_t& v) { ra.outputs.dds.domain = v; },
+                                          "DDS domain id (default 0; overrides [outputs.dds] domain)")
+        ->check(CLI::Range(0, 232));
+    sc->add_option("--dds-partition", ra.outputs.dds.partition, "DDS partition (default: none, as ROS 2)");
+    sc->add_option("--dds-id", ra.outputs.dds.mannequin_id, "the mannequin's id on DDS (demo: demo; run: the config's file name)");
+  };
+  add_dds_flags(demo);
   auto add_record_flags = [&](CLI::App* sc) {
     sc->add_option("--record", ra.record, "keep the raw input traffic in DIR (docs/recording.md)");
     sc->add_option("--record-max-mb", ra.record_max_mb, "stop recording at this size (MB, all logs)")->check(CLI::PositiveNumber);
@@ -412,6 +462,7 @@ int main(int argc, char** argv) {
   run->add_flag("-q,--quiet", ra.quiet, "no live status");
   run->add_option("--stats", ra.stats, "at exit, write the sources' counters and link state changes as JSON to FILE");
   add_output_flags(run);
+  add_dds_flags(run);
   add_record_flags(run);
   std::string replay_dir;
   double replay_speed = 1.0;
@@ -431,6 +482,15 @@ int main(int argc, char** argv) {
   bench->add_option("--rate", bo.rate_hz, "loop rate in Hz (default 1000)")->check(CLI::Range(1.0, 20000.0));
   bench->add_flag("--json", bench_json, "print the result as JSON on stdout");
   bench->add_option("--svg", bench_svg, "draw the latency histogram (both loops) to FILE");
+  double watch_seconds = 0.0;
+  std::uint32_t watch_domain = 0;
+  std::string watch_partition;
+  bool watch_json = false;
+  auto* watch = app.add_subcommand("watch", "every mannequin on a DDS domain, one line each, refreshed live");
+  watch->add_option("--domain", watch_domain, "DDS domain id (default 0)")->check(CLI::Range(0, 232));
+  watch->add_option("--partition", watch_partition, "only this partition (default: every partition)");
+  watch->add_option("--seconds", watch_seconds, "stop after this many seconds (default: until Ctrl-C)");
+  watch->add_flag("--json", watch_json, "one JSON object per mannequin per refresh (id, rate_hz, latency_ms, stale, clamped, deadlines_missed, alive)");
   auto* check = app.add_subcommand("check", "validate a mannequin config without touching hardware");
   check->add_option("config", config, "mannequin config")->required();
   bool check_print = false;
@@ -461,12 +521,14 @@ int main(int argc, char** argv) {
       auto p = osteon::Pipeline::parse(osteon::demo_config_text(), "<built-in demo>", ".", &transports);
       if (!p) return report(p.error());
       ra.config_path = "<built-in demo> (examples/demo-mannequin.toml)";
+      ra.dds_default_id = "demo";
       return run_mannequin(std::move(*p), ra);
     }
     if (*run) {
       auto p = osteon::Pipeline::load(config, &transports);
       if (!p) return report(p.error());
       ra.config_path = std::filesystem::absolute(config).string();
+      ra.dds_default_id = std::filesystem::path(config).stem().string();
       return run_mannequin(std::move(*p), ra);
     }
     if (*bench) {
@@ -490,6 +552,21 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "osteon: wrote {}\n", bench_svg);
       }
       return 0;
+    }
+    if (*watch) {
+#if OSTEON_HAVE_DDS
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      auto ok = osteon::run_watch({.domain = watch_domain, .partition = watch_partition, .seconds = watch_seconds,
+                                   .refresh_s = 0.5, .json = watch_json}, g_stop);
+      if (!ok) return report(ok.error());
+      return 0;
+#else
+      (void)watch_domain;
+      (void)watch_seconds;
+      (void)watch_json;
+      return report({osteon::ErrorKind::invalid, "watch: this osteon was built without DDS (OSTEON_WITH_DDS=OFF)"});
+#endif
     }
     if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
     if (*check) {

@@ -558,7 +558,41 @@ Result<std::uint16_t> port_value(const toml::node* n, const Ctx& c, std::string_
   return static_cast<std::uint16_t>(*v);
 }
 
-// [outputs.poses|udp|igtl|shm] -> the flags' strings; every error to `errors`.
+// [outputs.dds]: domain, partition, mannequin_id, world_frame, rate_hz, liveliness_ms (README,
+// "DDS"); every error to `errors`. Parsed in every build (osteon check); run needs OSTEON_WITH_DDS.
+void parse_dds_output(const toml::table& t, const Ctx& c, DdsFlags& d, std::vector<Error>& errors) {
+  d.enabled = true;
+  for (const auto& [k, v] : t) {
+    const std::string key = "outputs.dds." + std::string(k.str());
+    if (k == "domain") {
+      const auto n = v.value<std::int64_t>();
+      // DDS domain ids 0..232 (the RTPS port mapping's limit with the default port parameters).
+      if (!v.is_integer() || !n || *n < 0 || *n > 232)
+        errors.push_back(c.error(&v, key, "must be a DDS domain id 0..232"));
+      else
+        d.domain = static_cast<std::uint32_t>(*n);
+    } else if (k == "partition" || k == "mannequin_id" || k == "world_frame") {
+      const auto s = v.value<std::string>();
+      std::string& out = k == "partition" ? d.partition : k == "mannequin_id" ? d.mannequin_id : d.world_frame;
+      if (!v.is_string() || !s || s->empty())
+        errors.push_back(c.error(&v, key, "must be a non-empty string"));
+      else if (k == "mannequin_id" && s->size() > 63)
+        errors.push_back(c.error(&v, key, "must be at most 63 bytes (the key of osteon/skeleton)"));
+      else
+        out = *s;
+    } else if (k == "rate_hz" || k == "liveliness_ms") {
+      const auto x = v.value<double>();
+      if (!(v.is_integer() || v.is_floating_point()) || !x || !std::isfinite(*x) || *x <= 0)
+        errors.push_back(c.error(&v, key, "must be a positive number"));
+      else
+        (k == "rate_hz" ? d.rate_hz : d.liveliness_ms) = *x;
+    } else {
+      errors.push_back(c.error(&v, key, "unknown key (domain, partition, mannequin_id, world_frame, rate_hz, liveliness_ms)"));
+    }
+  }
+}
+
+// [outputs.poses|udp|igtl|shm|dds] -> the flags' strings; every error to `errors`.
 OutputFlags parse_outputs(const toml::table& doc, const Ctx& c, std::vector<Error>& errors) {
   OutputFlags f;
   const toml::node* on = doc.get("outputs");
@@ -617,8 +651,10 @@ OutputFlags parse_outputs(const toml::table& doc, const Ctx& c, std::vector<Erro
         if (name == "udp" && !host) continue;
         out = host ? fmt::format("{}:{}", *host, *port) : fmt::format("{}", *port);
       }
+    } else if (name == "dds") {
+      parse_dds_output(*t, c, f.dds, errors);
     } else {
-      errors.push_back(c.error(&v, key, "unknown output: [outputs.poses], [outputs.udp], [outputs.igtl] or [outputs.shm]"));
+      errors.push_back(c.error(&v, key, "unknown output: [outputs.poses], [outputs.udp], [outputs.igtl], [outputs.shm] or [outputs.dds]"));
     }
   }
   return f;

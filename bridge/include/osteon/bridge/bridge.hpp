@@ -95,6 +95,30 @@ struct LoopOptions {
   bool lock_memory = true;
 };
 
+// The DDS output (README, "DDS"; a build with OSTEON_WITH_DDS): `--dds` and its `--dds-*` flags,
+// or the config's [outputs.dds] table. Empty / unset fields take the defaults given here.
+struct DdsFlags {
+  bool enabled = false;                 // --dds, or an [outputs.dds] table
+  std::optional<std::uint32_t> domain;  // --dds-domain N    domain = N        (default 0)
+  std::string partition;                // --dds-partition P partition = "P"   (default: none, as ROS 2)
+  std::string mannequin_id;             // --dds-id ID       mannequin_id = "ID" (demo: "demo"; run: the config's file name)
+  std::string world_frame;              //                   world_frame = "F" (default "world")
+  double rate_hz = 0.0;                 //                   rate_hz = R       (default: every cycle)
+  double liveliness_ms = 0.0;           //                   liveliness_ms = L (default 500)
+  // These, with every set field of `flags` in place of its own.
+  [[nodiscard]] DdsFlags merged_over(const DdsFlags& flags) const {
+    DdsFlags r = *this;
+    r.enabled = enabled || flags.enabled;
+    if (flags.domain) r.domain = flags.domain;
+    for (auto [mine, theirs] : {std::pair{&r.partition, &flags.partition}, std::pair{&r.mannequin_id, &flags.mannequin_id},
+                                std::pair{&r.world_frame, &flags.world_frame}})
+      if (!theirs->empty()) *mine = *theirs;
+    if (flags.rate_hz > 0) r.rate_hz = flags.rate_hz;
+    if (flags.liveliness_ms > 0) r.liveliness_ms = flags.liveliness_ms;
+    return r;
+  }
+};
+
 // The outputs of a run: `osteon run`'s flags, or a config's [outputs.*] tables (a flag given
 // on the command line overrides its table: merged_over).
 struct OutputFlags {
@@ -102,12 +126,14 @@ struct OutputFlags {
   std::string igtl;   // --igtl [HOST:]PORT      [outputs.igtl] port = N (host = "...", or address = "[HOST:]PORT")
   std::string udp;    // --udp HOST:PORT         [outputs.udp] host = "...", port = N (or address = "HOST:PORT")
   std::string shm;    // --shm NAME              [outputs.shm] name = "NAME"
+  DdsFlags dds;       // --dds [--dds-*]         [outputs.dds] (DdsFlags)
   // These, with every non-empty field of `flags` in place of its own.
   [[nodiscard]] OutputFlags merged_over(const OutputFlags& flags) const {
     OutputFlags r = *this;
     for (auto [mine, theirs] : {std::pair{&r.poses, &flags.poses}, std::pair{&r.igtl, &flags.igtl},
                                 std::pair{&r.udp, &flags.udp}, std::pair{&r.shm, &flags.shm}})
       if (!theirs->empty()) *mine = *theirs;
+    r.dds = dds.merged_over(flags.dds);
     return r;
   }
 };
