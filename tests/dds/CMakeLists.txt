@@ -1,0 +1,15 @@
+# The DDS output end to end (README, "DDS"): labels dds and host (native dev build only: the
+# cross presets do not build them, asan-ubsan leaves label dds out). Each test process runs in a
+# network namespace of its own (root), with the loopback-only Cyclone config.
+add_executable(osteon_dds_tf_probe tf_probe.c)  # C, ROS 2's IDL only: the independent subscriber
+set_target_properties(osteon_dds_tf_probe PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(osteon_dds_tf_probe PRIVATE osteon_ros_tf_types CycloneDDS::ddsc)
+osteon_target_c_warnings(osteon_dds_tf_probe)
+
+add_executable(osteon_dds_tests dds_test.cpp)
+target_link_libraries(osteon_dds_tests PRIVATE osteon_dds_types CycloneDDS::ddsc GTest::gtest)
+target_compile_definitions(osteon_dds_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:osteon>"
+  TF_PROBE="$<TARGET_FILE:osteon_dds_tf_probe>" OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+osteon_target_warnings(osteon_dds_tests)
+add_dependencies(osteon_dds_tests osteon osteon_dds_tf_probe)
+gtest_discover_tests(osteon_dds_tests PROPERTIES LABELS "dds;host" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
