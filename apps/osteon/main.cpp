@@ -263,10 +263,11 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   if (dds_flags.enabled) {
     auto reader = p->add_snapshot_reader();
     if (!reader) return report(reader.error());
-    auto o = osteon::DdsOutput::create(osteon::dds_options(dds_flags, a.dds_default_id, m.loop.rate_hz), *m.model, **reader);
+    auto o = osteon::DdsOutput::create(osteon::dds_options(dds_flags, a.dds_default_id, m.loop.rate_hz, m.loop.priority), *m.model, **reader);
     if (!o) return report(o.error());
     if (auto ok = (*o)->start(); !ok) return report(ok.error());
     dds = std::move(*o);
+    if (const auto w = dds->warning(); !w.empty()) fmt::print(stderr, "osteon: warning: {}\n", w);
     const auto& d = dds->options();
     fmt::print(stderr, "osteon: output: dds (domain {}, partition {}, id {}, world frame {}, {:.0f} Hz)\n", d.domain,
                d.partition.empty() ? "(default)" : d.partition, d.mannequin_id, d.world_frame,

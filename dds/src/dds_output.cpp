@@ -19,14 +19,17 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <pthread.h>
+#include <sched.h>
 #include <system_error>
 #include <thread>
 #include <vector>
 
 namespace osteon {
 
-DdsOptions dds_options(const DdsFlags& f, const std::string& default_id, double loop_rate_hz) {
+DdsOptions dds_options(const DdsFlags& f, const std::string& default_id, double loop_rate_hz, int loop_priority) {
   DdsOptions o;
+  o.priority = loop_priority > 10 ? loop_priority - 10 : 0;
   o.domain = f.domain.value_or(0);
   o.partition = f.partition;
   o.mannequin_id = f.mannequin_id.empty() ? default_id : f.mannequin_id;
@@ -73,7 +76,8 @@ struct DdsOutput::Impl {
   std::uint64_t last_seq = 0;
   std::atomic<std::uint64_t> published{0}, skipped{0}, decimated{0}, write_errors{0}, deadlines_missed{0};
   std::atomic<std::int64_t> cpu_ns{0}, wall_ns{0};
-  std::atomic<bool> stopping{false};
+  std::atomic<bool> stopping{false}, started{false};
+  std::string warning;  // written by the thread before `started`
   std::thread worker;
 
   Impl(DdsOptions o, const SkeletonModel& m, SnapshotChannel& r)
@@ -242,6 +246,14 @@ void DdsOutput::Impl::write(const CycleSnapshot& s) noexcept {
 // one is late, every 1 ms once the loop has stopped producing.
 void DdsOutput::Impl::run() noexcept {
   const std::int64_t wall0 = monotonic_ns();
+  if (options.priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = options.priority;
+    if (const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); rc != 0)
+      warning = fmt::format("dds output: SCHED_FIFO priority {} refused ({}): its thread runs at normal priority",
+                            options.priority, std::strerror(rc));
+  }
+  started.store(true, std::memory_order_release);
   constexpr std::int64_t kMarginNs = 60'000, kPollNs = 50'000;
   int misses = 0;
   for (;;) {
@@ -290,6 +302,7 @@ Result<void> DdsOutput::start() {
   if (impl_->worker.joinable()) return {};
   try {
     impl_->worker = std::thread([this] { impl_->run(); });
+    while (!impl_->started.load(std::memory_order_acquire)) std::this_thread::sleep_for(std::chrono::microseconds(100));
   } catch (const std::system_error& e) {
     return fail(ErrorKind::io, std::string("dds output: cannot start its thread: ") + e.what());
   }
@@ -316,5 +329,7 @@ DdsCounters DdsOutput::counters() const noexcept {
 }
 
 const DdsOptions& DdsOutput::options() const noexcept { return impl_->options; }
+
+std::string DdsOutput::warning() const { return impl_->started.load(std::memory_order_acquire) ? impl_->warning : std::string(); }
 
 }  // namespace osteon

@@ -166,6 +166,7 @@ TEST(Dds, DemoTfReachesAReliableRos2SubscriberEveryBoneRigidAndMoving) {
   const long published = published_of(err);
   ASSERT_GT(published, 0) << err;
   const auto samples = read_probe(dir.path / "tf.txt");
+  std::printf("osteon published %ld TFMessages in 3000 cycles; the subscriber received %zu\n", published, samples.size());
   // About one TFMessage per cycle (3000 cycles; the output thread may miss a few on a loaded
   // machine, counted as skipped), and every published one received but those written before
   // the probe's reader was matched (discovery: tens of ms).

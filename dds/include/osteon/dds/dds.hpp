@@ -36,10 +36,15 @@ struct DdsOptions {
   double rate_hz = 0.0;          // <= 0: every cycle
   double liveliness_ms = 500.0;  // automatic liveliness lease of osteon/skeleton
   double loop_rate_hz = 1000.0;  // the cycle's rate (the output thread wakes after each cycle)
+  // SCHED_FIFO priority of the output thread, below the loop's (0: normal scheduling). Refused
+  // (no CAP_SYS_NICE): normal scheduling, and warning() says so.
+  int priority = 0;
 };
 
 // The flags / [outputs.dds] with their defaults filled in.
-[[nodiscard]] DdsOptions dds_options(const DdsFlags& flags, const std::string& default_id, double loop_rate_hz);
+// The thread's SCHED_FIFO priority: 10 below the loop's (none when the loop has none).
+[[nodiscard]] DdsOptions dds_options(const DdsFlags& flags, const std::string& default_id, double loop_rate_hz,
+                                     int loop_priority = 0);
 
 struct DdsCounters {
   std::uint64_t published = 0;      // cycles written (one skeleton and one TFMessage each)
@@ -67,6 +72,8 @@ class DdsOutput {
   void stop() noexcept;
   [[nodiscard]] DdsCounters counters() const noexcept;
   [[nodiscard]] const DdsOptions& options() const noexcept;
+  // Empty, or why the thread runs at normal priority (after start()).
+  [[nodiscard]] std::string warning() const;
 
   struct Impl;
 
