@@ -321,6 +321,49 @@ TEST(Config, OutputsTablesParseIntoTheFlagsAndAFlagOverridesItsTable) {
   EXPECT_EQ(r3.errors[2].key, "outputs.udp.host");
 }
 
+TEST(Config, DdsOutputTableParsesAndTheDdsFlagsOverrideIt) {
+  TempDir dir;
+  const auto p = dir.write("d.toml", head("builtin") + "[[transports]]\nkind = \"can\"\ninterface = \"can0\"\n"
+                                                          "[outputs.dds]\ndomain = 3\npartition = \"ward\"\n"
+                                                          "mannequin_id = \"bed-1\"\nworld_frame = \"room\"\nrate_hz = 100\n"
+                                                          "liveliness_ms = 250\n");
+  ConfigReport rep;
+  auto m = load(p, rep);
+  ASSERT_TRUE(m) << m.error().message;
+  const osteon::DdsFlags& d = m->outputs.dds;
+  EXPECT_TRUE(d.enabled);
+  EXPECT_EQ(d.domain, 3u);
+  EXPECT_EQ(d.partition, "ward");
+  EXPECT_EQ(d.mannequin_id, "bed-1");
+  EXPECT_EQ(d.world_frame, "room");
+  EXPECT_EQ(d.rate_hz, 100.0);
+  EXPECT_EQ(d.liveliness_ms, 250.0);
+  osteon::OutputFlags flags;
+  flags.dds.domain = 9;
+  flags.dds.mannequin_id = "bed-2";
+  const auto merged = m->outputs.merged_over(flags);
+  EXPECT_TRUE(merged.dds.enabled);
+  EXPECT_EQ(merged.dds.domain, 9u);
+  EXPECT_EQ(merged.dds.mannequin_id, "bed-2");
+  EXPECT_EQ(merged.dds.partition, "ward");
+  EXPECT_EQ(merged.dds.rate_hz, 100.0);
+  // No table: off, unless --dds.
+  osteon::OutputFlags none;
+  EXPECT_FALSE(none.merged_over(osteon::OutputFlags{}).dds.enabled);
+  osteon::OutputFlags on;
+  on.dds.enabled = true;
+  EXPECT_TRUE(none.merged_over(on).dds.enabled);
+  const auto bad = dir.write("e.toml", head("builtin") + "[[transports]]\nkind = \"can\"\ninterface = \"can0\"\n"
+                                                            "[outputs.dds]\ndomain = -1\nrate_hz = 0\n");  // 9, 10
+  ConfigReport r2;
+  ASSERT_FALSE(load(bad, r2));
+  ASSERT_EQ(r2.errors.size(), 2u);
+  EXPECT_EQ(r2.errors[0].key, "outputs.dds.domain");
+  EXPECT_EQ(r2.errors[0].line, 9u);
+  EXPECT_EQ(r2.errors[1].key, "outputs.dds.rate_hz");
+  EXPECT_EQ(r2.errors[1].line, 10u);
+}
+
 }  // namespace
 
 namespace {

@@ -605,6 +605,35 @@ TEST(CliConfig, CheckPrintWritesAConfigThatCheckAcceptsAndPrintsTheSame) {
   }
 }
 
+TEST(CliConfig, CheckPrintRoundTripsTheDdsOutputTableAndNamesItsBadKeys) {
+  osteon::test::TempDir dir;
+  std::string text = read_all(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml");
+  const auto good = dir.write("dds.toml", text + "\n[outputs.dds]\ndomain = 7\npartition = \"room-2\"\nmannequin_id = \"bed-3\"\n"
+                                                 "world_frame = \"ward\"\nrate_hz = 250\n");
+  const Outcome r = run("check " + good.string() + " --print", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto at = r.out.find("[outputs.dds]");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  for (const char* kv : {"domain = 7", "partition = \"room-2\"", "mannequin_id = \"bed-3\"", "world_frame = \"ward\"",
+                         "rate_hz = 250"})
+    EXPECT_NE(r.out.find(kv, at), std::string::npos) << kv << " in " << r.out;
+  const auto printed = dir.write("printed.toml", r.out);
+  const Outcome again = run("check " + printed.string() + " --print", dir);
+  ASSERT_EQ(again.status, 0) << again.err;
+  auto body = [](const std::string& s) { return s.substr(s.find("\nformat = ")); };
+  EXPECT_EQ(body(again.out), body(r.out));
+  const auto lines = std::count(text.begin(), text.end(), '\n');
+  const auto bad = dir.write("bad.toml", text + "\n[outputs.dds]\ndomain = 300\nmannequin_id = \"\"\ncolour = 1\n");
+  const Outcome e = run("check " + bad.string(), dir);
+  EXPECT_EQ(e.status, 2);
+  const std::string f = bad.string();
+  EXPECT_NE(e.err.find(f + ":" + std::to_string(lines + 3) + ": key 'outputs.dds.domain'"), std::string::npos) << e.err;
+  EXPECT_NE(e.err.find(f + ":" + std::to_string(lines + 4) + ": key 'outputs.dds.mannequin_id'"), std::string::npos) << e.err;
+  EXPECT_NE(e.err.find(f + ":" + std::to_string(lines + 5) + ": key 'outputs.dds.colour'"), std::string::npos) << e.err;
+  const Outcome v = run("--version", dir);
+  EXPECT_NE(v.out.find("DDS output: "), std::string::npos) << v.out;
+}
+
 TEST(CliConfig, RunPublishesTheOutputsOfItsConfigAndAFlagOverridesItsTable) {
   osteon::test::TempDir dir;
   std::string text = read_all(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml");
