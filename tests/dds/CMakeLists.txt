@@ -6,8 +6,10 @@ set_target_properties(osteon_dds_tf_probe PROPERTIES C_STANDARD 99 C_STANDARD_RE
 target_link_libraries(osteon_dds_tf_probe PRIVATE osteon_ros_tf_types CycloneDDS::ddsc)
 osteon_target_c_warnings(osteon_dds_tf_probe)
 
-add_executable(osteon_dds_tests dds_test.cpp)
-target_link_libraries(osteon_dds_tests PRIVATE osteon_dds_types CycloneDDS::ddsc GTest::gtest)
+# dds_output_test.cpp: the output's thread in process (DdsOutputThread.*, the TSan stage's).
+add_executable(osteon_dds_tests dds_test.cpp dds_output_test.cpp)
+target_link_libraries(osteon_dds_tests PRIVATE osteon::dds osteon::bridge osteon::hil_mocks osteon_dds_types
+  CycloneDDS::ddsc GTest::gtest)
 target_compile_definitions(osteon_dds_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:osteon>"
   TF_PROBE="$<TARGET_FILE:osteon_dds_tf_probe>" OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 osteon_target_warnings(osteon_dds_tests)

@@ -11,6 +11,15 @@
 
 #include <gtest/gtest.h>
 
+#if OSTEON_SOAK_DDS
+#include <osteon/dds/dds.hpp>
+#include <dds/dds.h>
+#include <net/if.h>
+#include <sched.h>
+#include <sys/ioctl.h>
+#include "tf2_msgs/msg/dds_/TFMessage_.h"
+#endif
+
 #include <atomic>
 #include <cstdlib>
 #include <fstream>
@@ -46,6 +55,22 @@ struct GuardSink final : PoseSink {
   }
 };
 
+#if OSTEON_SOAK_DDS
+// The DDS output only inside a network namespace of this process's own (root), lo up, with the
+// loopback-only Cyclone config; false (and the soak runs without DDS) otherwise.
+bool enter_loopback_namespace() {
+  if (::unshare(CLONE_NEWNET) != 0) return false;
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, "lo", IFNAMSIZ - 1);
+  const bool ok = fd >= 0 && ::ioctl(fd, SIOCGIFFLAGS, &ifr) == 0 &&
+                  (ifr.ifr_flags = static_cast<short>(ifr.ifr_flags | IFF_UP), ::ioctl(fd, SIOCSIFFLAGS, &ifr) == 0);
+  if (fd >= 0) ::close(fd);
+  ::setenv("CYCLONEDDS_URI", "file://" OSTEON_SOURCE_DIR "/tests/dds/cyclone-lo.xml", 1);
+  return ok;
+}
+#endif
+
 TEST(Soak, DemoAtOneKilohertzWithEveryOutput) {
   const char* env = std::getenv("OSTEON_SOAK_SECONDS");
   const double seconds = env ? std::atof(env) : 600.0;
@@ -72,6 +97,49 @@ TEST(Soak, DemoAtOneKilohertzWithEveryOutput) {
 
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> received{0}, gaps{0};
+#if OSTEON_SOAK_DDS
+  // The DDS output (its own thread, its own snapshot reader) and a reliable rt/tf reader in
+  // process (tf2's QoS) counting what arrives.
+  std::unique_ptr<DdsOutput> dds;
+  std::atomic<std::uint64_t> dds_received{0};
+  dds_entity_t dds_pp = 0;
+  std::thread dds_reader;
+  if (enter_loopback_namespace()) {
+    DdsOptions o;
+    o.mannequin_id = "soak";
+    o.loop_rate_hz = m->loop.rate_hz;
+    o.priority = m->loop.priority > 10 ? m->loop.priority - 10 : 0;
+    auto d = DdsOutput::create(o, *m->model, m->add_snapshot_reader());
+    ASSERT_TRUE(d) << d.error().message;
+    dds = std::move(*d);
+    dds_pp = dds_create_participant(DDS_DOMAIN_DEFAULT, nullptr, nullptr);
+    dds_qos_t* q = dds_create_qos();
+    dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+    dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 100);
+    const dds_entity_t topic = dds_create_topic(dds_pp, &tf2_msgs_msg_dds__TFMessage__desc, kDdsTfTopic, q, nullptr);
+    const dds_entity_t rd = dds_create_reader(dds_pp, topic, q, nullptr);
+    dds_delete_qos(q);
+    ASSERT_GT(rd, 0);
+    dds_reader = std::thread([&, rd] {
+      void* samples[64] = {};
+      dds_sample_info_t infos[64];
+      for (;;) {
+        const dds_return_t n = dds_take(rd, samples, infos, 64, 64);
+        if (n > 0) {
+          for (int i = 0; i < n; ++i) dds_received.fetch_add(infos[i].valid_data ? 1 : 0);
+          dds_return_loan(rd, samples, n);
+          continue;
+        }
+        if (stop.load()) return;
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+      }
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // (matched in process at once)
+    ASSERT_TRUE(dds->start());
+  } else {
+    std::printf("soak: no DDS output (unshare(CLONE_NEWNET) needs root)\n");
+  }
+#endif
   std::thread reader([&] {
     timeval tv{0, 200'000};
     ::setsockopt(udp.fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
@@ -113,9 +181,30 @@ TEST(Soak, DemoAtOneKilohertzWithEveryOutput) {
   const long rss_end = rss_kib();
   (*rec)->stop();
   (*sink)->stop();
+#if OSTEON_SOAK_DDS
+  if (dds) dds->stop();
+#endif
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   stop.store(true);
   reader.join();
+#if OSTEON_SOAK_DDS
+  if (dds) {
+    dds_reader.join();
+    dds_delete(dds_pp);
+    const auto c = dds->counters();
+    // Every cycle accounted for (written, or missed by a late output thread and counted), every
+    // written TFMessage received, no write failed.
+    EXPECT_EQ(c.published + c.skipped + c.decimated, cycles);
+    EXPECT_EQ(c.write_errors, 0u);
+    EXPECT_EQ(dds_received.load(), c.published) << "the reliable rt/tf reader missed samples";
+    std::printf("soak: output dds published %llu skipped %llu errors %llu deadlines missed %llu; rt/tf received %llu; "
+                "thread CPU %.2f%%\n",
+                static_cast<unsigned long long>(c.published), static_cast<unsigned long long>(c.skipped),
+                static_cast<unsigned long long>(c.write_errors), static_cast<unsigned long long>(c.deadlines_missed),
+                static_cast<unsigned long long>(dds_received.load()),
+                c.thread_wall_ns > 0 ? 100.0 * static_cast<double>(c.thread_cpu_ns) / static_cast<double>(c.thread_wall_ns) : 0.0);
+  }
+#endif
 
   EXPECT_EQ(stats.cycles.load(), cycles);
   EXPECT_EQ(guard.allocations.load(), 0) << "the real-time thread allocated after start-up";
