@@ -3,6 +3,7 @@
 // recomputed walking up the parents, libm trigonometry, glm::inverse every cycle).
 //   build/release/tests/bench/osteon_step_bench
 // Counters: ns/bone (mean), and for the *Latency benchmarks p99.99 and max of single steps.
+#include "../rt_core/model64.hpp"
 #include "../rt_core/test_model.hpp"
 
 #include <benchmark/benchmark.h>
@@ -13,46 +14,9 @@
 
 namespace {
 
-std::unique_ptr<osteon::SkeletonModel> model64() {
-  // 64 bones: a root and 3 chains of 21, every bone with a joint cycling hinge / universal /
-  // ball, 128 DOFs, each fed by its own channel.
-  std::vector<osteon::BoneRest> bones;
-  osteon::RigConfig rig;
-  rig.source = "model64";
-  for (int i = 0; i < 64; ++i) {
-    osteon::BoneRest b;
-    b.name = "b" + std::to_string(i);
-    if (i > 0) b.parent = "b" + std::to_string(i <= 3 ? 0 : i - 3);
-    b.frame.centre = {0.1 * (i % 3), 0.05 * i, 0.0};
-    bones.push_back(b);
-  }
-  std::size_t ch = 0;
-  for (int i = 0; i < 64; ++i) {
-    osteon::JointConfig j;
-    j.bone = "b" + std::to_string(i);
-    const int dofs = i % 3 == 0 ? 1 : (i % 3 == 1 ? 2 : 3);
-    j.type = static_cast<osteon::JointType>(dofs);
-    if (dofs == 1) j.axes = {{1, 0, 0}};
-    if (dofs == 2) j.axes = {{0, 0, 1}, {1, 0, 0}};
-    if (ch + static_cast<std::size_t>(dofs) > osteon::kMaxChannels) {
-      j.type = osteon::JointType::hinge;
-      j.axes = {{1, 0, 0}};
-    }
-    for (int k = 0; k < static_cast<int>(j.type) && ch < osteon::kMaxChannels; ++k) {
-      rig.channels.push_back({"c" + std::to_string(ch), {}});
-      j.inputs.push_back({"c" + std::to_string(ch), static_cast<std::size_t>(k), 1.0});
-      ++ch;
-    }
-    rig.joints.push_back(j);
-  }
-  auto m = osteon::build_skeleton_model(bones, rig);
-  if (!m) throw std::runtime_error(m.error().message);
-  return std::make_unique<osteon::SkeletonModel>(std::move(*m));
-}
-
 const osteon::SkeletonModel& get_model(int bones) {
   static auto m13 = osteon::test::builtin_model(0.01);
-  static auto m64 = model64();
+  static auto m64 = osteon::test::model64();
   return bones == 13 ? *m13 : *m64;
 }
 

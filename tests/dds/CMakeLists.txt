@@ -15,3 +15,12 @@ target_compile_definitions(osteon_dds_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:os
 osteon_target_warnings(osteon_dds_tests)
 add_dependencies(osteon_dds_tests osteon osteon_dds_tf_probe)
 gtest_discover_tests(osteon_dds_tests PROPERTIES LABELS "dds;host" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+# The measurement (README, "DDS: measured"): a documented command, not a test; not built by
+# default (EXCLUDE_FROM_ALL: CI builds nothing it does not run).
+add_executable(osteon_dds_bench EXCLUDE_FROM_ALL dds_bench.cpp)
+target_link_libraries(osteon_dds_bench PRIVATE osteon::dds osteon::outputs osteon::rt_core osteon::anatomy GTest::gtest)
+target_compile_definitions(osteon_dds_bench PRIVATE TF_PROBE="$<TARGET_FILE:osteon_dds_tf_probe>"
+  OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+osteon_target_warnings(osteon_dds_bench)
+add_dependencies(osteon_dds_bench osteon_dds_tf_probe)
