@@ -1,8 +1,14 @@
 # osteon::rt_core: the real-time half. Never allocates in its cycle-time entry points.
 add_library(osteon_rt_core
-  src/frame.cpp src/step.cpp                                        # cycle time
+  src/frame.cpp src/step.cpp src/step_fast.cpp                      # cycle time
   src/skeleton_model.cpp src/calibration.cpp src/rig_config.cpp)    # load time
 add_library(osteon::rt_core ALIAS osteon_rt_core)
+# The fast path's loops are written for the vectoriser, which GCC 12 runs in full at -O3 only
+# (-O2 has the very-cheap cost model); every optimised configuration gets it for this file.
+# -fno-trapping-math lets it turn the clamps into selects (osteon never traps on FP exceptions;
+# no result changes).
+set_source_files_properties(src/step_fast.cpp PROPERTIES COMPILE_OPTIONS
+  "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
 set_target_properties(osteon_rt_core PROPERTIES EXPORT_NAME rt_core OUTPUT_NAME osteon_rt_core
   POSITION_INDEPENDENT_CODE ON)
 target_include_directories(osteon_rt_core PUBLIC

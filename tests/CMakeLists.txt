@@ -16,7 +16,7 @@ endfunction()
 if(OSTEON_BUILD_TESTS)
   osteon_add_test(osteon_rt_core_tests
     SOURCES rt_core/frame_test.cpp rt_core/step_test.cpp rt_core/calibration_test.cpp
-            rt_core/skeleton_model_test.cpp
+            rt_core/skeleton_model_test.cpp rt_core/step_accuracy_test.cpp
     LIBS osteon::rt_core osteon::anatomy LABELS unit)
   target_compile_definitions(osteon_rt_core_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Its own executable: it replaces the global operator new / delete.

@@ -68,10 +68,24 @@ Result<void> Pipeline::add_outputs(const OutputFlags& flags) noexcept {
   });
 }
 
+Result<void> Pipeline::set_step_options(StepOptions options) noexcept {
+  return guarded("set_step_options", [&]() -> Result<void> {
+    if (auto ok = not_running("set_step_options"); !ok) return ok;
+    if ((options.outputs & ~kOutputAll) != 0)
+      return fail(ErrorKind::invalid, fmt::format("set_step_options: unknown output bits {:#x}", options.outputs & ~kOutputAll));
+    for (const PoseSink* s : sinks_) options.outputs = static_cast<PoseOutputs>(options.outputs | s->pose_outputs());
+    state_->configure(*m_.active.load(), options);
+    return {};
+  });
+}
+
 Result<void> Pipeline::add_sink(PoseSink& sink) noexcept {
   return guarded("add_sink", [&]() -> Result<void> {
     if (auto ok = not_running("add_sink"); !ok) return ok;
     sinks_.push_back(&sink);
+    if (const PoseOutputs need = sink.pose_outputs(); (need & ~state_->options.outputs) != 0)
+      state_->configure(*m_.active.load(),
+                        {state_->options.path, static_cast<PoseOutputs>(state_->options.outputs | need)});
     return {};
   });
 }

@@ -191,6 +191,7 @@ Result<SkeletonModel> build_skeleton_model(std::span<const BoneRest> bones, cons
   std::stable_sort(terms.begin(), terms.end(), [](const auto& a, const auto& b) { return a.dof < b.dof; });
   std::copy(terms.begin(), terms.end(), m.terms.begin());
   m.term_count = terms.size();
+  precompute_fast_kinematics(m);
   return m;
 }
 

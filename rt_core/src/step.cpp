@@ -3,9 +3,29 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace osteon {
+
+const char* step_path_name(StepPath path) noexcept { return path == StepPath::reference ? "reference" : "fast"; }
+
+bool parse_step_path(std::string_view name, StepPath& out) noexcept {
+  if (name == "fast") out = StepPath::fast;
+  else if (name == "reference") out = StepPath::reference;
+  else return false;
+  return true;
+}
+
+bool parse_pose_output(std::string_view name, PoseOutputs& out) noexcept {
+  if (name == "world_pose") out = kOutputWorldPose;
+  else if (name == "matrices") out = kOutputMatrices;
+  else if (name == "skinning_matrix") out = kOutputSkinningMatrix;
+  else if (name == "dual_quaternion") out = kOutputDualQuaternion;
+  else if (name == "angular_velocity") out = kOutputAngularVelocity;
+  else return false;
+  return true;
+}
 
 void PoseState::reset(const SkeletonModel& model) noexcept {
   channels.fill(ChannelState{});
@@ -19,6 +39,8 @@ void PoseState::reset(const SkeletonModel& model) noexcept {
       dof_stale[d.first_dof + k] = 0;
     }
   }
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const PoseOutputs outs = options.outputs;
   for (std::size_t b = 0; b < model.bone_count; ++b) {
     BonePose& p = bones[b];
     p = BonePose{};
@@ -27,9 +49,28 @@ void PoseState::reset(const SkeletonModel& model) noexcept {
     p.rotation = glm::mat3_cast(p.orientation);
     p.transform = glm::dmat4(p.rotation);
     p.transform[3] = glm::dvec4(p.position, 1.0);
+    // Outputs not requested: NaN, never written by step.
+    // (every element: glm::dmat4(x) would be a diagonal matrix)
+    const glm::dvec3 nan3(kNaN);
+    const glm::dvec4 nan4(kNaN);
+    if ((outs & kOutputMatrices) == 0) {
+      p.rotation = glm::dmat3(nan3, nan3, nan3);
+      p.transform = glm::dmat4(nan4, nan4, nan4, nan4);
+    }
+    if ((outs & kOutputSkinningMatrix) == 0) p.skinning = glm::dmat4(nan4, nan4, nan4, nan4);
+    if ((outs & kOutputDualQuaternion) == 0) {
+      p.skin_real = glm::dquat(kNaN, kNaN, kNaN, kNaN);
+      p.skin_dual = glm::dquat(kNaN, kNaN, kNaN, kNaN);
+    }
+    if ((outs & kOutputAngularVelocity) == 0) p.angular_velocity = glm::dvec3(kNaN);
     local_rotation[b] = model.rest_local_rotation[b];
     previous_orientation[b] = p.orientation;
   }
+  fast_half_angle.fill(0.0f);
+  fast_joint.fill(0.0f);
+  fast_local.fill(0.0);
+  fast_world.fill(glm::dquat(1.0, 0.0, 0.0, 0.0));
+  fast_position.fill(glm::dvec3(0.0));
   counters = StepCounters{};
   last_step_ns = 0;
   first = true;
@@ -89,6 +130,13 @@ std::array<double, 3> joint_angles(const JointDef& d, const glm::dquat& r) noexc
 
 
 void forward_kinematics(const SkeletonModel& model, PoseState& st) noexcept {
+  if (st.options.path == StepPath::reference)
+    forward_kinematics_reference(model, st);
+  else
+    forward_kinematics_fast(model, st);
+}
+
+void forward_kinematics_reference(const SkeletonModel& model, PoseState& st) noexcept {
   for (std::size_t b = 0; b < model.bone_count; ++b) {
     glm::dquat local = model.rest_local_rotation[b];
     const int j = model.joint_of_bone[b];
@@ -117,29 +165,57 @@ void forward_kinematics(const SkeletonModel& model, PoseState& st) noexcept {
   }
 }
 
-void compute_outputs(const SkeletonModel& model, PoseState& st, double dt) noexcept {
+namespace {
+
+template <bool kMatrix, bool kDualQuaternion>
+void skinning_outputs(const SkeletonModel& model, PoseState& st) noexcept {
   for (std::size_t b = 0; b < model.bone_count; ++b) {
     BonePose& p = st.bones[b];
-    const glm::dquat world = p.orientation;
-    const glm::dvec3 pos = p.position;
-    p.rotation = glm::mat3_cast(world);
-    p.transform[0] = glm::dvec4(p.rotation[0], 0.0);
-    p.transform[1] = glm::dvec4(p.rotation[1], 0.0);
-    p.transform[2] = glm::dvec4(p.rotation[2], 0.0);
-    p.transform[3] = glm::dvec4(pos, 1.0);
     // Skinning: current world * inverse rest world = rotation q_s and translation t_s.
-    const glm::dquat qs = world * glm::conjugate(model.rest_world_rotation[b]);
-    const glm::dvec3 ts = pos - qs * model.rest_world_position[b];
-    const glm::dmat3 rs = glm::mat3_cast(qs);
-    p.skinning[0] = glm::dvec4(rs[0], 0.0);
-    p.skinning[1] = glm::dvec4(rs[1], 0.0);
-    p.skinning[2] = glm::dvec4(rs[2], 0.0);
-    p.skinning[3] = glm::dvec4(ts, 1.0);
-    p.skin_real = qs;
-    p.skin_dual = glm::dquat(0.0, 0.5 * ts.x, 0.5 * ts.y, 0.5 * ts.z) * qs;
+    const glm::dquat qs = p.orientation * glm::conjugate(model.rest_world_rotation[b]);
+    const glm::dvec3 ts = p.position - qs * model.rest_world_position[b];
+    if constexpr (kMatrix) {
+      const glm::dmat3 rs = glm::mat3_cast(qs);
+      p.skinning[0] = glm::dvec4(rs[0], 0.0);
+      p.skinning[1] = glm::dvec4(rs[1], 0.0);
+      p.skinning[2] = glm::dvec4(rs[2], 0.0);
+      p.skinning[3] = glm::dvec4(ts, 1.0);
+    }
+    if constexpr (kDualQuaternion) {
+      p.skin_real = qs;
+      p.skin_dual = glm::dquat(0.0, 0.5 * ts.x, 0.5 * ts.y, 0.5 * ts.z) * qs;
+    }
+  }
+}
+
+}  // namespace
+
+// Each requested output is its own loop; the selection is tested once per cycle.
+void compute_outputs(const SkeletonModel& model, PoseState& st, double dt) noexcept {
+  const PoseOutputs outs = st.options.outputs;
+  if ((outs & kOutputMatrices) != 0) {
+    for (std::size_t b = 0; b < model.bone_count; ++b) {
+      BonePose& p = st.bones[b];
+      p.rotation = glm::mat3_cast(p.orientation);
+      p.transform[0] = glm::dvec4(p.rotation[0], 0.0);
+      p.transform[1] = glm::dvec4(p.rotation[1], 0.0);
+      p.transform[2] = glm::dvec4(p.rotation[2], 0.0);
+      p.transform[3] = glm::dvec4(p.position, 1.0);
+    }
+  }
+  const bool skin_matrix = (outs & kOutputSkinningMatrix) != 0, skin_dq = (outs & kOutputDualQuaternion) != 0;
+  if (skin_matrix && skin_dq) skinning_outputs<true, true>(model, st);
+  else if (skin_matrix) skinning_outputs<true, false>(model, st);
+  else if (skin_dq) skinning_outputs<false, true>(model, st);
+  if ((outs & kOutputAngularVelocity) != 0) {
+    if (!(dt > 0.0)) {
+      for (std::size_t b = 0; b < model.bone_count; ++b) st.bones[b].angular_velocity = glm::dvec3(0.0);
+      return;
+    }
     // Angular velocity from the last two cycles: dq = q * conj(q_prev) = [cos(a/2), sin(a/2) n].
-    if (dt > 0.0) {
-      glm::dquat dq = world * glm::conjugate(st.previous_orientation[b]);
+    for (std::size_t b = 0; b < model.bone_count; ++b) {
+      BonePose& p = st.bones[b];
+      glm::dquat dq = p.orientation * glm::conjugate(st.previous_orientation[b]);
       if (dq.w < 0.0) dq = -dq;
       const glm::dvec3 v(dq.x, dq.y, dq.z);
       const double s2 = glm::dot(v, v);
@@ -151,8 +227,6 @@ void compute_outputs(const SkeletonModel& model, PoseState& st, double dt) noexc
         k = 2.0 * std::atan2(s, dq.w) / s;
       }
       p.angular_velocity = v * (k / dt);
-    } else {
-      p.angular_velocity = glm::dvec3(0.0);
     }
   }
 }

@@ -1,5 +1,6 @@
-// The cycle: step() on the built-in 13-bone mannequin and on a 64-bone, 128-channel model,
-// beside a naive baseline written the obvious way (per-cycle containers, world matrices
+// The cycle: step() on the built-in 13-bone mannequin and on a 64-bone, 128-channel model, on
+// the fast path (BM_Step: world pose only; BM_StepAllOutputs: every output) beside the
+// reference path in the same run (BM_StepReference*), and beside a naive baseline written the obvious way (per-cycle containers, world matrices
 // recomputed walking up the parents, libm trigonometry, glm::inverse every cycle).
 //   build/release/tests/bench/osteon_step_bench
 // Counters: ns/bone (mean), and for the *Latency benchmarks p99.99 and max of single steps.
@@ -13,46 +14,9 @@
 
 namespace {
 
-std::unique_ptr<osteon::SkeletonModel> model64() {
-  // 64 bones: a root and 3 chains of 21, every bone with a joint cycling hinge / universal /
-  // ball, 128 DOFs, each fed by its own channel.
-  std::vector<osteon::BoneRest> bones;
-  osteon::RigConfig rig;
-  rig.source = "model64";
-  for (int i = 0; i < 64; ++i) {
-    osteon::BoneRest b;
-    b.name = "b" + std::to_string(i);
-    if (i > 0) b.parent = "b" + std::to_string(i <= 3 ? 0 : i - 3);
-    b.frame.centre = {0.1 * (i % 3), 0.05 * i, 0.0};
-    bones.push_back(b);
-  }
-  std::size_t ch = 0;
-  for (int i = 0; i < 64; ++i) {
-    osteon::JointConfig j;
-    j.bone = "b" + std::to_string(i);
-    const int dofs = i % 3 == 0 ? 1 : (i % 3 == 1 ? 2 : 3);
-    j.type = static_cast<osteon::JointType>(dofs);
-    if (dofs == 1) j.axes = {{1, 0, 0}};
-    if (dofs == 2) j.axes = {{0, 0, 1}, {1, 0, 0}};
-    if (ch + static_cast<std::size_t>(dofs) > osteon::kMaxChannels) {
-      j.type = osteon::JointType::hinge;
-      j.axes = {{1, 0, 0}};
-    }
-    for (int k = 0; k < static_cast<int>(j.type) && ch < osteon::kMaxChannels; ++k) {
-      rig.channels.push_back({"c" + std::to_string(ch), {}});
-      j.inputs.push_back({"c" + std::to_string(ch), static_cast<std::size_t>(k), 1.0});
-      ++ch;
-    }
-    rig.joints.push_back(j);
-  }
-  auto m = osteon::build_skeleton_model(bones, rig);
-  if (!m) throw std::runtime_error(m.error().message);
-  return std::make_unique<osteon::SkeletonModel>(std::move(*m));
-}
-
 const osteon::SkeletonModel& get_model(int bones) {
   static auto m13 = osteon::test::builtin_model(0.01);
-  static auto m64 = model64();
+  static auto m64 = osteon::test::model64();
   return bones == 13 ? *m13 : *m64;
 }
 
@@ -71,10 +35,10 @@ struct Script {
   }
 };
 
-void BM_Step(benchmark::State& state) {
+void run_step(benchmark::State& state, osteon::StepOptions options) {
   const auto& m = get_model(static_cast<int>(state.range(0)));
   Script script(m);
-  auto st = std::make_unique<osteon::PoseState>(m);
+  auto st = std::make_unique<osteon::PoseState>(m, options);
   std::int64_t t = 0;
   std::size_t i = 0;
   for (auto _ : state) {
@@ -88,11 +52,27 @@ void BM_Step(benchmark::State& state) {
                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+// The whole cycle on the fast path with the world pose only (what the pose-lines, UDP,
+// shared-memory and DDS outputs read).
+void BM_Step(benchmark::State& state) { run_step(state, {osteon::StepPath::fast, osteon::kOutputWorldPose}); }
+// The fast path with every optional output on.
+void BM_StepAllOutputs(benchmark::State& state) { run_step(state, {osteon::StepPath::fast, osteon::kOutputAll}); }
+// The reference path as the cycle was before outputs on demand: double scalar, every output.
+void BM_StepReference(benchmark::State& state) { run_step(state, {osteon::StepPath::reference, osteon::kOutputAll}); }
+// The reference path with the world pose only.
+void BM_StepReferenceWorldPose(benchmark::State& state) {
+  run_step(state, {osteon::StepPath::reference, osteon::kOutputWorldPose});
+}
+// The fast path with one optional output (range(1): its bit), for the cost of each output.
+void BM_StepWithOutput(benchmark::State& state) {
+  run_step(state, {osteon::StepPath::fast, static_cast<osteon::PoseOutputs>(state.range(1))});
+}
+
 // Forward kinematics alone (joint rotations from DOF values, then world orientations and
 // positions): the part comparable with ozz-animation's local-to-model job.
-void BM_StepForwardKinematicsOnly(benchmark::State& state) {
+void run_fk(benchmark::State& state, osteon::StepPath path) {
   const auto& m = get_model(static_cast<int>(state.range(0)));
-  auto st = std::make_unique<osteon::PoseState>(m);
+  auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{path, osteon::kOutputWorldPose});
   for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
   for (auto _ : state) {
     osteon::forward_kinematics(m, *st);
@@ -101,6 +81,8 @@ void BM_StepForwardKinematicsOnly(benchmark::State& state) {
   state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
+void BM_StepForwardKinematicsOnly(benchmark::State& state) { run_fk(state, osteon::StepPath::fast); }
+void BM_StepForwardKinematicsOnlyReference(benchmark::State& state) { run_fk(state, osteon::StepPath::reference); }
 
 // ---- the naive baseline ----------------------------------------------------------------
 
@@ -200,9 +182,16 @@ void latency(benchmark::State& state) {
 void BM_StepLatency(benchmark::State& s) { latency<false>(s); }
 void BM_NaiveLatency(benchmark::State& s) { latency<true>(s); }
 
+// Interleaved: each fast figure right after its reference, so both see the same load.
+BENCHMARK(BM_StepReference)->Arg(13)->Arg(64);
 BENCHMARK(BM_Step)->Arg(13)->Arg(64);
-BENCHMARK(BM_Naive)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepReferenceWorldPose)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepAllOutputs)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepWithOutput)->ArgsProduct({{13, 64}, {osteon::kOutputMatrices, osteon::kOutputSkinningMatrix,
+                                                    osteon::kOutputDualQuaternion, osteon::kOutputAngularVelocity}});
+BENCHMARK(BM_StepForwardKinematicsOnlyReference)->Arg(13)->Arg(64);
 BENCHMARK(BM_StepForwardKinematicsOnly)->Arg(13)->Arg(64);
+BENCHMARK(BM_Naive)->Arg(13)->Arg(64);
 BENCHMARK(BM_StepLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NaiveLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);
 

@@ -219,3 +219,47 @@ TEST(PipelineStats, AnEmbeddersSourceIsEscapedAndItsStatsTakenAsData) {
 }
 
 }  // namespace
+
+namespace {
+
+// A sink that reads the skinning matrices from the state (as a skinning plugin would).
+struct SkinningSink : osteon::PoseSink {
+  std::uint64_t published = 0;
+  void publish(const osteon::CycleSnapshot&) noexcept override { ++published; }
+  [[nodiscard]] osteon::PoseOutputs pose_outputs() const noexcept override { return osteon::kOutputSkinningMatrix; }
+};
+
+// Outputs on demand through the embedding API: by default the fast path and the world pose
+// only (the snapshot and every built-in output read nothing else); a sink's needs and the
+// caller's request are added once, before the cycles; refused once the loop runs.
+TEST(PipelineStepOptions, ChosenOnceByTheCallerAndTheSinks) {
+  osteon::MockMannequinTransports t;
+  auto p = demo(t);
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->step_options(), (osteon::StepOptions{osteon::StepPath::fast, osteon::kOutputWorldPose}));
+  ASSERT_TRUE(p->add_outputs({}));
+  EXPECT_EQ(p->step_options().outputs, osteon::kOutputWorldPose);
+  SkinningSink sink;
+  ASSERT_TRUE(p->add_sink(sink));
+  EXPECT_EQ(p->step_options().outputs, osteon::kOutputSkinningMatrix);
+  ASSERT_TRUE(p->set_step_options({osteon::StepPath::reference, osteon::kOutputMatrices}));
+  EXPECT_EQ(p->step_options(), (osteon::StepOptions{osteon::StepPath::reference,
+                                                    static_cast<osteon::PoseOutputs>(osteon::kOutputMatrices | osteon::kOutputSkinningMatrix)}));
+  EXPECT_FALSE(p->set_step_options({osteon::StepPath::fast, 0x40}));
+  for (int k = 0; k < 50; ++k) p->cycle(2'000'000'000 + k * kMs);
+  EXPECT_EQ(sink.published, 50u);
+  const auto& st = p->state();
+  for (std::size_t b = 0; b < p->model().bone_count; ++b) {
+    const auto& pose = st.bones[b];
+    const glm::dmat3 r = glm::mat3_cast(pose.orientation);
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(pose.rotation[i][k], r[i][k]);
+    EXPECT_FALSE(std::isnan(pose.skinning[3][0]));
+    EXPECT_TRUE(std::isnan(pose.angular_velocity.x));  // not requested by anyone
+  }
+  ASSERT_TRUE(p->start(10));
+  EXPECT_FALSE(p->set_step_options({}));
+  p->stop();
+}
+
+}  // namespace

@@ -51,6 +51,29 @@ TEST(AllocStep, HundredThousandCyclesOfTheFullModelAllocateNothing) {
   EXPECT_EQ(st->counters.cycles, 100'000u);
 }
 
+// The default above is the fast path with the world pose; every output on, on both paths.
+TEST(AllocStep, EveryOutputOnBothPathsAllocatesNothing) {
+  auto m = osteon::test::builtin_model(0.01);
+  for (const auto path : {osteon::StepPath::fast, osteon::StepPath::reference}) {
+    auto st = std::make_unique<osteon::PoseState>(*m, osteon::StepOptions{path, osteon::kOutputAll});
+    std::vector<osteon::Reading> readings(m->channel_count);
+    std::size_t allocations = 0;
+    {
+      Guard g;
+      for (int cycle = 1; cycle <= 20'000; ++cycle) {
+        const std::int64_t t = static_cast<std::int64_t>(cycle) * 1'000'000;
+        for (std::size_t c = 0; c < m->channel_count; ++c)
+          readings[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m->channels[c], 0.7 * std::sin(cycle * 1e-3 + static_cast<double>(c))), t};
+        osteon::step(*m, *st, readings, t);
+      }
+      st->configure(*m, {path, osteon::kOutputWorldPose});  // load-time reconfiguration: no heap either
+      allocations = Guard::count();
+    }
+    EXPECT_EQ(allocations, 0u) << osteon::step_path_name(path);
+    EXPECT_FALSE(std::isnan(st->bones[0].orientation.w));
+  }
+}
+
 TEST(AllocStep, PoseStateResetAndCalibrateAllocateNothing) {
   auto m = osteon::test::builtin_model();
   auto st = std::make_unique<osteon::PoseState>();

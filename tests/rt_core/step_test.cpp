@@ -32,7 +32,7 @@ void expect_pose_is_rest(const osteon::SkeletonModel& m, const osteon::PoseState
 TEST(Step, RestPoseEqualsTheFrames) {
   auto bones = osteon::test::builtin_bones(0.01);
   auto m = builtin_model(0.01);
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {osteon::StepPath::fast, osteon::kOutputAll});  // fast path: exact at rest too
   Driver d{*m, {}};
   d.set(std::vector<double>(m->channel_count, 0.0), 1'000'000);
   EXPECT_EQ(osteon::step(*m, st, d.readings, 1'000'000), osteon::StepStatus::ok);
@@ -56,7 +56,7 @@ TEST(Step, RestPoseEqualsTheFrames) {
 
 TEST(Step, BeforeAnyReadingEveryJointIsNeutralAndStale) {
   auto m = builtin_model();
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {osteon::StepPath::fast, osteon::kOutputMatrices});
   EXPECT_EQ(osteon::step(*m, st, {}, 5), osteon::StepStatus::degraded);
   expect_pose_is_rest(*m, st, 1e-12);
   EXPECT_EQ(st.counters.stale_channels, m->channel_count);
@@ -105,9 +105,12 @@ TEST(Step, JointAnglesRoundTripForEveryTypeAndSequence) {
   EXPECT_NEAR(back2[1], -0.4, 1e-12);
 }
 
+// On both paths: the reference to 1e-9 degrees, the fast path (float joint rotations) to 1e-4.
 TEST(Step, AnglesSentAsEncoderCountsComeBackFromThePose) {
+  for (const auto path : {osteon::StepPath::reference, osteon::StepPath::fast}) {
+  const double tol = path == osteon::StepPath::reference ? 1e-9 : 1e-4;
   auto m = builtin_model(0.01);
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {path, osteon::kOutputWorldPose});
   Driver d{*m, {}};
   std::vector<double> a(m->channel_count, 0.0);
   auto set = [&](const char* ch, double deg) { a[*m->channel_index(ch)] = deg * std::numbers::pi / 180.0; };
@@ -130,19 +133,22 @@ TEST(Step, AnglesSentAsEncoderCountsComeBackFromThePose) {
     return q;
   };
   auto hip = angles("thigh_l");
-  EXPECT_NEAR(hip[0], -40, 1e-9);
-  EXPECT_NEAR(hip[1], 10, 1e-9);
-  EXPECT_NEAR(hip[2], 5, 1e-9);
-  EXPECT_NEAR(angles("shin_l")[0], 60, 1e-9);
-  EXPECT_NEAR(angles("forearm_r")[0], 90, 1e-9);
-  EXPECT_NEAR(angles("forearm_r")[1], -30, 1e-9);
-  EXPECT_NEAR(angles("chest")[0], 15, 1e-9);
-  EXPECT_NEAR(angles("chest")[1], 5, 1e-9);
+  EXPECT_NEAR(hip[0], -40, tol);
+  EXPECT_NEAR(hip[1], 10, tol);
+  EXPECT_NEAR(hip[2], 5, tol);
+  EXPECT_NEAR(angles("shin_l")[0], 60, tol);
+  EXPECT_NEAR(angles("forearm_r")[0], 90, tol);
+  EXPECT_NEAR(angles("forearm_r")[1], -30, tol);
+  EXPECT_NEAR(angles("chest")[0], 15, tol);
+  EXPECT_NEAR(angles("chest")[1], 5, tol);
+  }
 }
 
+// Both paths: the fast path's chain is double, so the same bounds hold.
 TEST(Step, SkeletonStaysRigidOverAnyMotion) {
+  for (const auto path : {osteon::StepPath::reference, osteon::StepPath::fast}) {
   auto m = builtin_model(0.01);
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {path, osteon::kOutputWorldPose});
   Driver d{*m, {}};
   std::mt19937_64 g(11);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
@@ -165,11 +171,13 @@ TEST(Step, SkeletonStaysRigidOverAnyMotion) {
       for (int k = 0; k < 3; ++k) ASSERT_NEAR(in_parent[k], m->rest_local_position[b][k], 1e-12);
     }
   }
+  }
 }
 
 TEST(Step, OutputsAgreeWithEachOther) {
+  for (const auto path : {osteon::StepPath::reference, osteon::StepPath::fast}) {
   auto m = builtin_model(0.01);
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {path, osteon::kOutputAll});
   Driver d{*m, {}};
   std::vector<double> a(m->channel_count, 0.3);
   d.set(a, 1000);
@@ -200,11 +208,16 @@ TEST(Step, OutputsAgreeWithEachOther) {
     EXPECT_NEAR(glm::length(p.skin_real), 1.0, 1e-14);
     EXPECT_NEAR(glm::dot(p.skin_real, p.skin_dual), 0.0, 1e-14);  // a unit dual quaternion
   }
+  }
 }
 
+// The reference path to 1e-6 rad/s; the fast path's orientations carry float rounding (about
+// 1e-7 rad), which a difference over 1 ms turns into about 1e-4 rad/s: bound 5e-4.
 TEST(Step, AngularVelocityOfAKneeTurningAtAConstantRate) {
+  for (const auto path : {osteon::StepPath::reference, osteon::StepPath::fast}) {
+  const double tol = path == osteon::StepPath::reference ? 1e-6 : 5e-4;
   auto m = builtin_model();
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {path, osteon::kOutputAngularVelocity});
   Driver d{*m, {}};
   const auto knee = *m->channel_index("knee_l");
   const double rate = 2.0;  // rad/s
@@ -220,8 +233,9 @@ TEST(Step, AngularVelocityOfAKneeTurningAtAConstantRate) {
   const glm::dvec3 axis_world = st.bones[thigh].orientation * (glm::conjugate(m->rest_world_rotation[thigh]) *
                                                                (m->rest_world_rotation[shin] * glm::dvec3(1, 0, 0)));
   const glm::dvec3 w = st.bones[shin].angular_velocity;
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(w[k], rate * axis_world[k], 1e-6);
-  EXPECT_NEAR(glm::length(st.bones[thigh].angular_velocity), 0.0, 1e-12);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(w[k], rate * axis_world[k], tol) << osteon::step_path_name(path);
+  EXPECT_NEAR(glm::length(st.bones[thigh].angular_velocity), 0.0, 1e-12);  // exact: the thigh does not move
+  }
 }
 
 #ifdef OSTEON_SANITIZED
@@ -275,7 +289,9 @@ TEST(Step, LongRunThroughCounterRolloversAndFiltersEndsAtTheFromScratchPose) {
     const auto& cal = m->channels[c];
     return cal.zero_offset + a * cal.gear_ratio / (2.0 * std::numbers::pi) * cal.direction * cal.counts_per_rev;
   };
-  osteon::PoseState st(*m);
+  // The reference path: this test is about the channel state (the pose is recomputed from the
+  // DOFs every cycle on either path), and its pose bound (1e-10) is below float's rounding.
+  osteon::PoseState st(*m, {osteon::StepPath::reference, osteon::kOutputAll});
   Driver d{*m, {}};
   std::vector<double> a(m->channel_count, 0.0), last_count(m->channel_count, 0.0);
   std::vector<std::uint64_t> crossings(m->channel_count, 0);
@@ -298,7 +314,7 @@ TEST(Step, LongRunThroughCounterRolloversAndFiltersEndsAtTheFromScratchPose) {
   EXPECT_EQ(st.counters.cycles, static_cast<std::uint64_t>(kLongRunCycles));
 
   // From scratch: a fresh state, the final angles read once.
-  osteon::PoseState fresh(*fresh_model);
+  osteon::PoseState fresh(*fresh_model, {osteon::StepPath::reference, osteon::kOutputAll});
   Driver fd{*fresh_model, {}};
   fd.set(final_angle, t);
   osteon::step(*fresh_model, fresh, fd.readings, t);
@@ -448,7 +464,7 @@ TEST(Step, FaultedAndNonFiniteReadingsAreFlaggedAndHeld) {
 
 TEST(Step, UnknownChannelsAreCountedAndIgnored) {
   auto m = builtin_model();
-  osteon::PoseState st(*m);
+  osteon::PoseState st(*m, {osteon::StepPath::fast, osteon::kOutputMatrices});
   const osteon::Reading r[] = {{static_cast<std::uint16_t>(m->channel_count), 0, 5.0, 1}, {9999, 0, 1.0, 1}};
   osteon::step(*m, st, r, 1);
   EXPECT_EQ(st.counters.unknown_channel_readings, 2u);

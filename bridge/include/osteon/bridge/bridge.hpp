@@ -232,6 +232,10 @@ class PoseSink {
   virtual void publish(const CycleSnapshot& snapshot) noexcept = 0;
   // Not real-time (the replay): waits until the next publish will not drop for lack of room.
   virtual void wait_for_room() {}
+  // The optional per-bone outputs this sink reads from the PoseState beside the snapshot
+  // (step.hpp: kOutputMatrices...); the world pose is always there. A Pipeline requests the
+  // union of its sinks' needs once, when the sink is added (load time).
+  [[nodiscard]] virtual PoseOutputs pose_outputs() const noexcept { return kOutputWorldPose; }
 };
 
 // Runs the loop until `stop` is set or `max_cycles` (0: no limit) cycles ran. Prints one-line

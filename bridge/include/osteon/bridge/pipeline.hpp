@@ -40,8 +40,14 @@ class Pipeline {
   // The outputs of `osteon run`'s flags (pose lines, UDP, OpenIGTLink, shared memory).
   [[nodiscard]] Result<void> add_outputs(const OutputFlags& flags) noexcept;
   // A caller's sink, called from the cycle after each step (real-time rules: no blocking, no
-  // allocation). Not owned.
+  // allocation). Not owned. The optional outputs it names (PoseSink::pose_outputs) are added to
+  // the step's selection.
   [[nodiscard]] Result<void> add_sink(PoseSink& sink) noexcept;
+  // The step's path and optional per-bone outputs (step.hpp; default: the fast path, the world
+  // pose only, which is all the snapshot and every built-in output read). The outputs of the
+  // sinks added so far (and later) are always included. Resets the pose state.
+  [[nodiscard]] Result<void> set_step_options(StepOptions options) noexcept;
+  [[nodiscard]] StepOptions step_options() const noexcept { return state_->options; }
   // Records the raw input traffic (docs/recording.md).
   [[nodiscard]] Result<void> record(RecorderOptions options) noexcept;
   // A snapshot reader of its own for one consumer thread (the DDS output, the operator page):

@@ -43,3 +43,36 @@ inline void sincos_fast(double x, double& s, double& c) noexcept {
 }
 
 }  // namespace osteon
+
+namespace osteon {
+
+// The fast path's trigonometry, single precision, for |r| <= pi/2 (the half angle of a joint
+// rotation after reduction modulo pi: (cos, sin) of r and of r + pi give the same rotation).
+// Minimax polynomials (mpmath chebyfit on [0, (pi/2)^2] in r^2, coefficients rounded to float):
+// sin degree 9, cos degree 10; approximation error 7e-9 (sin) and 2e-10 (cos); with float
+// evaluation the measured error against double std::sin / std::cos over 2^20 points of
+// [-pi/2, pi/2] is below 1.2e-7 (tests/rt_core/step_accuracy_test.cpp pins 2.4e-7, i.e. two
+// float epsilons). Branch-free and inline, so GCC vectorises the loops that call it.
+inline void sincos_halfpi_f(float r, float& s, float& c) noexcept {
+  const float z = r * r;
+  s = r + r * z * (-0.16666658222675323f + z * (0.008333049714565277f + z * (-0.0001980901724891737f + z * 2.6051077384181553e-06f)));
+  c = 1.0f + z * (-0.5f + z * (0.04166663438081741f + z * (-0.0013888360699638724f +
+                                                               z * (2.4760109226917848e-05f + z * -2.6050656742881984e-07f))));
+}
+
+// x reduced modulo pi into [-pi/2, pi/2], in double (Cody-Waite with a 33-bit high part of pi:
+// exact to below 1e-15 for |x| < 1e6, finite for any finite x; a non-finite x gives -pi/2).
+inline double reduce_mod_pi(double x) noexcept {
+  constexpr double kInvPi = 0.318309886183790671538;
+  constexpr double kPiHi = 3.14159265346825122834;   // 2 * fdlibm pio2_1 (33 bits)
+  constexpr double kPiLo = 1.215420101301238449864e-10;  // pi - kPiHi
+  constexpr double kRound = 0x1.8p52;
+  constexpr double kHalfPi = 1.57079632679489661923;
+  const double k = (x * kInvPi + kRound) - kRound;
+  double r = (x - k * kPiHi) - k * kPiLo;
+  r = r >= -kHalfPi ? r : -kHalfPi;  // also NaN (x not finite, or beyond 2^51)
+  r = r <= kHalfPi ? r : kHalfPi;
+  return r;
+}
+
+}  // namespace osteon

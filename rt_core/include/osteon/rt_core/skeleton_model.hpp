@@ -52,6 +52,23 @@ struct TransmissionTerm {
   double gain = 1.0;
 };
 
+// The fast path's joint constants, precomputed by build_skeleton_model (see step.hpp): structure
+// of arrays, every bone with three DOF slots (slot k of bone b at k * kMaxBones + b; an unused
+// slot has a zero axis and angle 0, i.e. the identity), padded to a multiple of 8 bones.
+struct FastKinematics {
+  std::size_t padded_bones = 0;                              // bone_count rounded up to 8
+  alignas(64) std::array<float, 3 * kMaxBones> axis_x{};     // unit joint axes (float)
+  alignas(64) std::array<float, 3 * kMaxBones> axis_y{};
+  alignas(64) std::array<float, 3 * kMaxBones> axis_z{};
+  std::array<std::uint16_t, kMaxDofs> dof_slot{};           // DOF i -> its slot
+  std::array<double, kMaxDofs> dof_neutral{};               // DOF i's neutral value
+  alignas(64) std::array<double, kMaxBones> rest_w{};        // rest local rotation (double)
+  alignas(64) std::array<double, kMaxBones> rest_x{};
+  alignas(64) std::array<double, kMaxBones> rest_y{};
+  alignas(64) std::array<double, kMaxBones> rest_z{};
+  std::array<std::uint8_t, kMaxBones> parent{};              // kMaxBones for a root (the identity)
+};
+
 struct SkeletonModel {
   // ---- bones, parent before child ----
   std::size_t bone_count = 0;
@@ -74,6 +91,9 @@ struct SkeletonModel {
   std::array<ChannelCalibration, kMaxChannels> channels{};
   std::size_t term_count = 0;
   std::array<TransmissionTerm, kMaxTransmissionTerms> terms{};  // sorted by dof
+
+  // ---- the fast path's precomputed constants (build_skeleton_model fills them) ----
+  FastKinematics fast;
 
   // ---- names (load time only, never touched by step) ----
   std::vector<std::string> bone_names;
@@ -123,6 +143,10 @@ struct RigConfig {
 
 // The axes of an Euler sequence, as unit vectors of the bone's local frame.
 [[nodiscard]] std::array<glm::dvec3, 3> sequence_axes(EulerSequence s) noexcept;
+
+// Fills model.fast from the bones and joints (build_skeleton_model calls it; call it again
+// after editing a model's bones or joints by hand). noexcept, no allocation.
+void precompute_fast_kinematics(SkeletonModel& model) noexcept;
 
 // Builds the model. Errors name the bone, joint or channel at fault.
 [[nodiscard]] Result<SkeletonModel> build_skeleton_model(std::span<const BoneRest> bones, const RigConfig& rig);

@@ -3,9 +3,24 @@
 // local rotations (the rest local transform composed with the joint rotation, in the bone's
 // own frame) -> forward kinematics -> per-bone pose outputs.
 //
-// Precision: double throughout. The pose is recomputed from the joint angles every cycle (no
-// integration), so nothing drifts; double keeps positions exact to far below 1e-5 of the
-// skeleton's size and costs little on the boards' FPUs (aarch64, and armhf's VFPv3/v4).
+// Two paths, chosen once per PoseState (StepOptions::path):
+//  - StepPath::fast (the default): the joint rotations in single precision, structure of arrays
+//    over the bones, in loops GCC vectorises (SSE2 on x86-64, NEON on aarch64; scalar VFP on
+//    armhf), with a polynomial sin/cos (|error| <= 2.4e-7 on the reduced half angle, see
+//    fast_math.hpp); each joint rotation is then renormalised in double, composed with the
+//    rest local rotation and chained through the hierarchy in double. Error against the
+//    reference (tests/rt_core/step_accuracy_test.cpp, 10,000 random poses on the 13- and 64-bone
+//    models): orientations within 1e-5 rad, positions within 1e-5 of the skeleton's size;
+//    orientations unit and bone lengths constant to double precision (1e-12) as on the
+//    reference path, since the chain itself is double.
+//  - StepPath::reference: double throughout, scalar; the ground truth of the tests.
+// The pose is recomputed from the joint angles every cycle (no integration), so nothing drifts.
+//
+// Outputs on demand (StepOptions::outputs, chosen once): the world pose (position and unit
+// quaternion) and the flags always; the 3x3 / 4x4 matrices, the skinning matrix, the skinning
+// dual quaternion and the angular velocity only when requested. An output not requested is
+// never written after reset: its fields hold NaN, so a reader that forgot to request it sees
+// the mistake at once. The selection is a per-cycle test outside the bone loops.
 //
 // Pose conventions (other tools read them): positions in the anatomy's units and world frame;
 // orientations as unit quaternions written [w, x, y, z]; with every joint at its neutral
@@ -15,6 +30,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 
 namespace osteon {
 
@@ -43,6 +59,32 @@ struct BonePose {
   std::uint8_t flags = 0;
 };
 
+enum class StepPath : std::uint8_t {
+  fast,       // single-precision SIMD joint rotations, double chain (the default)
+  reference,  // double scalar throughout: the ground truth
+};
+
+// Optional per-bone outputs (a bit set); the world pose is always computed.
+using PoseOutputs = std::uint8_t;
+inline constexpr PoseOutputs kOutputWorldPose = 0;         // position + orientation (always)
+inline constexpr PoseOutputs kOutputMatrices = 1;          // BonePose::rotation and ::transform
+inline constexpr PoseOutputs kOutputSkinningMatrix = 2;    // BonePose::skinning
+inline constexpr PoseOutputs kOutputDualQuaternion = 4;    // BonePose::skin_real, ::skin_dual
+inline constexpr PoseOutputs kOutputAngularVelocity = 8;   // BonePose::angular_velocity
+inline constexpr PoseOutputs kOutputAll = 15;
+
+struct StepOptions {
+  StepPath path = StepPath::fast;
+  PoseOutputs outputs = kOutputWorldPose;
+  friend bool operator==(const StepOptions&, const StepOptions&) = default;
+};
+
+// "fast" / "reference"; the output names "matrices", "skinning_matrix", "dual_quaternion",
+// "angular_velocity" (config files and flags use these).
+[[nodiscard]] const char* step_path_name(StepPath path) noexcept;
+[[nodiscard]] bool parse_step_path(std::string_view name, StepPath& out) noexcept;
+[[nodiscard]] bool parse_pose_output(std::string_view name, PoseOutputs& out) noexcept;
+
 struct StepCounters {
   std::uint64_t cycles = 0;
   std::uint64_t readings = 0;
@@ -62,16 +104,30 @@ struct PoseState {
   std::array<std::int64_t, kMaxDofs> dof_stale_since{};
   std::array<std::uint8_t, kMaxDofs> dof_stale{};
   std::array<glm::dquat, kMaxBones> local_rotation{};
-  std::array<glm::dquat, kMaxBones> previous_orientation{};  // last cycle's, for the velocity
+  std::array<glm::dquat, kMaxBones> previous_orientation{};  // last cycle's, for the velocity (fast path: kept only when it is requested)
   std::array<BonePose, kMaxBones> bones{};
   StepCounters counters;
   std::int64_t last_step_ns = 0;
   bool first = true;
+  StepOptions options;  // set at construction or by configure(); step reads it
+
+  // The fast path's working buffers (structure of arrays; index kMaxBones of the world arrays
+  // is the identity, the "parent" of a root).
+  alignas(64) std::array<float, 3 * kMaxBones> fast_half_angle{};  // reduced to [-pi/2, pi/2]
+  alignas(64) std::array<float, 4 * kMaxBones> fast_joint{};       // w, x, y, z blocks of kMaxBones
+  alignas(64) std::array<double, 4 * kMaxBones> fast_local{};      // w, x, y, z blocks of kMaxBones
+  std::array<glm::dquat, kMaxBones + 1> fast_world{};
+  std::array<glm::dvec3, kMaxBones + 1> fast_position{};
 
   PoseState() = default;
-  explicit PoseState(const SkeletonModel& model) noexcept { reset(model); }
-  // Every joint at neutral, every channel unseen. noexcept, no allocation.
+  explicit PoseState(const SkeletonModel& model, StepOptions opts = {}) noexcept : options(opts) { reset(model); }
+  // Every joint at neutral, every channel unseen (keeps the options). noexcept, no allocation.
   void reset(const SkeletonModel& model) noexcept;
+  // Sets the path and the outputs, then resets. Load time (not while a cycle runs).
+  void configure(const SkeletonModel& model, StepOptions opts) noexcept {
+    options = opts;
+    reset(model);
+  }
 };
 
 enum class StepStatus : std::uint8_t {
@@ -87,10 +143,13 @@ StepStatus step(const SkeletonModel& model, PoseState& state, std::span<const Re
 
 // The stages of step, usable alone (each noexcept, no allocation, O(bones)):
 // forward kinematics from state.dof (local rotations, world orientation and position of the
-// rotation centre) ...
+// rotation centre) on state.options.path ...
 void forward_kinematics(const SkeletonModel& model, PoseState& state) noexcept;
-// ... and the derived outputs (matrices, skinning matrix and dual quaternion, angular velocity
-// over dt seconds; 0 for dt <= 0).
+// ... (or on a given path) ...
+void forward_kinematics_reference(const SkeletonModel& model, PoseState& state) noexcept;
+void forward_kinematics_fast(const SkeletonModel& model, PoseState& state) noexcept;
+// ... and the derived outputs of state.options.outputs (matrices, skinning matrix and dual
+// quaternion, angular velocity over dt seconds; 0 for dt <= 0), in double from the world pose.
 void compute_outputs(const SkeletonModel& model, PoseState& state, double dt) noexcept;
 
 // The joint rotation (local, in the bone's frame) for DOF values q of joint j. noexcept.

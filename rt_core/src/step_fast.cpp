@@ -1,0 +1,157 @@
+// The fast path of forward kinematics (StepPath::fast; see step.hpp for the precision).
+//
+// Four passes, each a plain loop over structure-of-arrays buffers:
+//  1. per DOF (double): the half angle 0.5 * (q - neutral), reduced modulo pi, to float;
+//     scattered into the bone's DOF slot (slots of unused DOFs stay 0: the identity);
+//  2. per bone (float, vectorised: 4 lanes with SSE2 on x86-64 and NEON on aarch64): the joint
+//     rotation R(a1, q1) R(a2, q2) R(a3, q3) from a branch-free polynomial sin/cos;
+//  3. per bone (double, vectorised 2 lanes): the joint rotation renormalised (two Newton steps,
+//     its norm exact to 1e-16 whatever float's rounding did) and composed after the rest local
+//     rotation;
+//  4. per bone in hierarchy order (double, scalar: each bone waits for its parent): world
+//     orientation and position; then the output pass renormalises (one Newton step) and writes
+//     the world pose with w >= 0.
+// Plain loops the vectoriser takes (GCC 12 at -O3, checked with -fopt-info-vec: passes 1-3 are
+// vectorised on x86-64 and aarch64); armhf (VFPv3-D16, no NEON) runs the same loops scalar.
+// GLM's SIMD types and <experimental/simd> were not tried (README, "Cycle benchmarks").
+#include <osteon/rt_core/fast_math.hpp>
+#include <osteon/rt_core/step.hpp>
+
+namespace osteon {
+
+namespace {
+
+// q = q * (c, u): a quaternion times the rotation (cos, sin * axis) of one DOF.
+inline void mul_axis(float& w, float& x, float& y, float& z, float c, float ux, float uy, float uz) noexcept {
+  const float nw = w * c - x * ux - y * uy - z * uz;
+  const float nx = w * ux + x * c + y * uz - z * uy;
+  const float ny = w * uy - x * uz + y * c + z * ux;
+  const float nz = w * uz + x * uy - y * ux + z * c;
+  w = nw;
+  x = nx;
+  y = ny;
+  z = nz;
+}
+
+}  // namespace
+
+void precompute_fast_kinematics(SkeletonModel& m) noexcept {
+  FastKinematics& f = m.fast;
+  f = FastKinematics{};
+  f.padded_bones = (m.bone_count + 7) / 8 * 8;
+  for (std::size_t b = 0; b < kMaxBones; ++b) {
+    const glm::dquat r = b < m.bone_count ? m.rest_local_rotation[b] : glm::dquat(1.0, 0.0, 0.0, 0.0);
+    f.rest_w[b] = r.w;
+    f.rest_x[b] = r.x;
+    f.rest_y[b] = r.y;
+    f.rest_z[b] = r.z;
+    f.parent[b] = static_cast<std::uint8_t>(b < m.bone_count && m.parent[b] >= 0 ? static_cast<std::size_t>(m.parent[b]) : kMaxBones);
+  }
+  for (std::size_t j = 0; j < m.joint_count; ++j) {
+    const JointDef& d = m.joints[j];
+    for (std::size_t k = 0; k < d.dofs; ++k) {
+      const std::size_t slot = k * kMaxBones + d.bone;
+      f.axis_x[slot] = static_cast<float>(d.axes[k].x);
+      f.axis_y[slot] = static_cast<float>(d.axes[k].y);
+      f.axis_z[slot] = static_cast<float>(d.axes[k].z);
+      f.dof_slot[d.first_dof + k] = static_cast<std::uint16_t>(slot);
+      f.dof_neutral[d.first_dof + k] = d.neutral[k];
+    }
+  }
+}
+
+namespace {
+
+// Each pass is a function of its own: GCC honours __restrict on parameters (on local pointers
+// it does not, and the alias checks of pass 2 exceed its limit, leaving the loop scalar).
+
+// 1. Half angles 0.5 * (q - neutral), reduced modulo pi, in float.
+void reduce_pass(const double* __restrict q, const double* __restrict neutral, float* __restrict out,
+                 std::size_t dofs) noexcept {
+  for (std::size_t i = 0; i < dofs; ++i) out[i] = static_cast<float>(reduce_mod_pi(0.5 * (q[i] - neutral[i])));
+}
+
+// 2. Joint rotations in float: (c0, s0 a0) * (c1, s1 a1) * (c2, s2 a2).
+void joint_pass(const float* __restrict h, const float* __restrict ax, const float* __restrict ay,
+                const float* __restrict az, float* __restrict jw, float* __restrict jx, float* __restrict jy,
+                float* __restrict jz, std::size_t n) noexcept {
+  for (std::size_t b = 0; b < n; ++b) {
+    float s = 0.0f, c = 1.0f;
+    sincos_halfpi_f(h[b], s, c);
+    float w = c, x = s * ax[b], y = s * ay[b], z = s * az[b];
+    // Slots 1 and 2, written out.
+    sincos_halfpi_f(h[kMaxBones + b], s, c);
+    mul_axis(w, x, y, z, c, s * ax[kMaxBones + b], s * ay[kMaxBones + b], s * az[kMaxBones + b]);
+    sincos_halfpi_f(h[2 * kMaxBones + b], s, c);
+    mul_axis(w, x, y, z, c, s * ax[2 * kMaxBones + b], s * ay[2 * kMaxBones + b], s * az[2 * kMaxBones + b]);
+    jw[b] = w;
+    jx[b] = x;
+    jy[b] = y;
+    jz[b] = z;
+  }
+}
+
+// 3. Renormalised in double, after the rest local rotation.
+void local_pass(const float* __restrict jw, const float* __restrict jx, const float* __restrict jy,
+                const float* __restrict jz, const double* __restrict rw, const double* __restrict rx,
+                const double* __restrict ry, const double* __restrict rz, double* __restrict lw,
+                double* __restrict lx, double* __restrict ly, double* __restrict lz, std::size_t n) noexcept {
+  for (std::size_t b = 0; b < n; ++b) {
+    double w = static_cast<double>(jw[b]), x = static_cast<double>(jx[b]), y = static_cast<double>(jy[b]),
+           z = static_cast<double>(jz[b]);
+    for (int k = 0; k < 2; ++k) {  // |norm - 1| <= 3e-7 -> 4e-14 -> below 1e-16
+      const double g = 1.5 - 0.5 * (w * w + x * x + y * y + z * z);
+      w *= g;
+      x *= g;
+      y *= g;
+      z *= g;
+    }
+    const double aw = rw[b], ax = rx[b], ay = ry[b], az = rz[b];
+    lw[b] = aw * w - ax * x - ay * y - az * z;
+    lx[b] = aw * x + ax * w + ay * z - az * y;
+    ly[b] = aw * y - ax * z + ay * w + az * x;
+    lz[b] = aw * z + ax * y - ay * x + az * w;
+  }
+}
+
+}  // namespace
+
+void forward_kinematics_fast(const SkeletonModel& model, PoseState& st) noexcept {
+  const FastKinematics& f = model.fast;
+  const std::size_t n = f.padded_bones;
+  alignas(64) std::array<float, kMaxDofs> reduced;
+  reduce_pass(st.dof.data(), f.dof_neutral.data(), reduced.data(), model.dof_count);
+  for (std::size_t i = 0; i < model.dof_count; ++i) st.fast_half_angle[f.dof_slot[i]] = reduced[i];
+  float* j = st.fast_joint.data();
+  joint_pass(st.fast_half_angle.data(), f.axis_x.data(), f.axis_y.data(), f.axis_z.data(), j, j + kMaxBones,
+             j + 2 * kMaxBones, j + 3 * kMaxBones, n);
+  double* l = st.fast_local.data();
+  local_pass(j, j + kMaxBones, j + 2 * kMaxBones, j + 3 * kMaxBones, f.rest_w.data(), f.rest_x.data(), f.rest_y.data(),
+             f.rest_z.data(), l, l + kMaxBones, l + 2 * kMaxBones, l + 3 * kMaxBones, n);
+
+  // 4. The chain, in double, parent before child (index kMaxBones: the identity).
+  const double* lw = st.fast_local.data();
+  st.fast_world[kMaxBones] = glm::dquat(1.0, 0.0, 0.0, 0.0);
+  st.fast_position[kMaxBones] = glm::dvec3(0.0);
+  const std::size_t bones = model.bone_count;
+  for (std::size_t b = 0; b < bones; ++b) {
+    const std::size_t p = f.parent[b];
+    const glm::dquat pw = st.fast_world[p];
+    const glm::dquat local(lw[b], lw[kMaxBones + b], lw[2 * kMaxBones + b], lw[3 * kMaxBones + b]);
+    st.fast_world[b] = pw * local;
+    st.fast_position[b] = st.fast_position[p] + pw * model.rest_local_position[b];
+  }
+  if ((st.options.outputs & kOutputAngularVelocity) != 0)  // once per cycle, outside the bone loop
+    for (std::size_t b = 0; b < bones; ++b) st.previous_orientation[b] = st.bones[b].orientation;
+  for (std::size_t b = 0; b < bones; ++b) {
+    glm::dquat q = st.fast_world[b];
+    const double g = (3.0 - glm::dot(q, q)) * 0.5;  // one Newton step of 1/sqrt: exact to 1e-16 here
+    q *= q.w < 0.0 ? -g : g;
+    BonePose& out = st.bones[b];
+    out.orientation = q;
+    out.position = st.fast_position[b];
+    st.local_rotation[b] = glm::dquat(lw[b], lw[kMaxBones + b], lw[2 * kMaxBones + b], lw[3 * kMaxBones + b]);
+  }
+}
+
+}  // namespace osteon

@@ -1,0 +1,271 @@
+// The fast path against the reference path (the ground truth): the trigonometry's error bound,
+// 10,000 random poses on the 13- and 64-bone models, whole cycles through step(), rigidity, and
+// outputs on demand (what is not requested is NaN, what is requested equals the reference).
+#include "test_model.hpp"
+
+#include <osteon/rt_core/fast_math.hpp>
+
+#include <cstdio>
+#include <random>
+
+namespace {
+using osteon::PoseState;
+using osteon::SkeletonModel;
+using osteon::StepOptions;
+using osteon::StepPath;
+
+constexpr StepOptions kFast{StepPath::fast, osteon::kOutputWorldPose};
+constexpr StepOptions kReference{StepPath::reference, osteon::kOutputWorldPose};
+
+// The angle between two orientations, accurate for tiny angles: 2 asin |vec(a conj(b))|.
+double angle_between(const glm::dquat& a, const glm::dquat& b) {
+  const glm::dquat d = a * glm::conjugate(b);
+  return 2.0 * std::asin(std::min(1.0, glm::length(glm::dvec3(d.x, d.y, d.z))));
+}
+
+// The skeleton's size: the diagonal of the rest centres' bounding box.
+double skeleton_size(const SkeletonModel& m) {
+  glm::dvec3 lo(1e300), hi(-1e300);
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    lo = glm::min(lo, m.rest_world_position[b]);
+    hi = glm::max(hi, m.rest_world_position[b]);
+  }
+  return glm::length(hi - lo);
+}
+
+TEST(StepFastMath, SinCosWithinItsDocumentedBound) {
+  constexpr int kPoints = 1 << 20;
+  constexpr double kHalfPi = std::numbers::pi / 2.0;
+  double worst_s = 0.0, worst_c = 0.0;
+  for (int i = 0; i <= kPoints; ++i) {
+    const float r = static_cast<float>(-kHalfPi + std::numbers::pi * i / kPoints);
+    float s = 0.0f, c = 0.0f;
+    osteon::sincos_halfpi_f(r, s, c);
+    worst_s = std::max(worst_s, std::abs(static_cast<double>(s) - std::sin(static_cast<double>(r))));
+    worst_c = std::max(worst_c, std::abs(static_cast<double>(c) - std::cos(static_cast<double>(r))));
+  }
+  std::printf("[fast sincos] worst |sin error| %.3g, |cos error| %.3g over %d points of [-pi/2, pi/2]\n", worst_s, worst_c,
+              kPoints);
+  EXPECT_LE(worst_s, 2.4e-7);
+  EXPECT_LE(worst_c, 2.4e-7);
+  float s = 1.0f, c = 0.0f;
+  osteon::sincos_halfpi_f(0.0f, s, c);
+  EXPECT_EQ(s, 0.0f);  // exact at rest: a joint at neutral is exactly the identity
+  EXPECT_EQ(c, 1.0f);
+}
+
+TEST(StepFastMath, ReductionModuloPiKeepsTheRotation) {
+  std::mt19937_64 g(17);
+  std::uniform_real_distribution<double> u(-1e5, 1e5);
+  for (int i = 0; i < 100'000; ++i) {
+    const double x = i < 50'000 ? u(g) * 1e-4 : u(g);  // |x| up to 10 rad, then up to 1e5
+    const double r = osteon::reduce_mod_pi(x);
+    ASSERT_LE(std::abs(r), std::numbers::pi / 2.0 + 1e-15) << x;
+    // (cos r, sin r) = +-(cos x, sin x): the same rotation.
+    const double same = std::abs(std::cos(r) * std::cos(x) + std::sin(r) * std::sin(x));
+    ASSERT_NEAR(same, 1.0, 1e-10) << x;
+  }
+  for (double bad : {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::quiet_NaN(), 1e300}) {
+    EXPECT_TRUE(std::isfinite(osteon::reduce_mod_pi(bad)));
+    EXPECT_LE(std::abs(osteon::reduce_mod_pi(bad)), std::numbers::pi / 2.0);
+  }
+}
+
+struct Worst {
+  double position = 0.0;     // relative to the skeleton's size
+  double orientation = 0.0;  // rad
+};
+
+// Random DOF values: within the limits where they are finite, else in [-pi, pi]; one pose in
+// ten far out (up to 20 rad), which the reduction modulo pi must bring back.
+void random_dofs(const SkeletonModel& m, std::mt19937_64& g, PoseState& a, PoseState& b) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const bool far = u(g) < 0.1;
+  for (std::size_t j = 0; j < m.joint_count; ++j) {
+    const auto& d = m.joints[j];
+    for (std::size_t k = 0; k < d.dofs; ++k) {
+      const double lo = std::max(d.lower[k], far ? -20.0 : -std::numbers::pi);
+      const double hi = std::min(d.upper[k], far ? 20.0 : std::numbers::pi);
+      const double v = lo + (hi - lo) * u(g);
+      a.dof[d.first_dof + k] = v;
+      b.dof[d.first_dof + k] = v;
+    }
+  }
+}
+
+Worst compare(const SkeletonModel& m, const PoseState& fast, const PoseState& ref, double size) {
+  Worst w;
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    w.position = std::max(w.position, glm::length(fast.bones[b].position - ref.bones[b].position) / size);
+    w.orientation = std::max(w.orientation, angle_between(fast.bones[b].orientation, ref.bones[b].orientation));
+  }
+  return w;
+}
+
+void random_poses_match_the_reference(const SkeletonModel& m, const char* name) {
+  auto fast = std::make_unique<PoseState>(m, kFast);
+  auto ref = std::make_unique<PoseState>(m, kReference);
+  const double size = skeleton_size(m);
+  ASSERT_GT(size, 0.0);
+  std::mt19937_64 g(2026);
+  Worst worst;
+  for (int pose = 0; pose < 10'000; ++pose) {
+    random_dofs(m, g, *fast, *ref);
+    osteon::forward_kinematics(m, *fast);
+    osteon::forward_kinematics(m, *ref);
+    const Worst w = compare(m, *fast, *ref, size);
+    worst.position = std::max(worst.position, w.position);
+    worst.orientation = std::max(worst.orientation, w.orientation);
+    for (std::size_t b = 0; b < m.bone_count; ++b) {
+      const auto& p = fast->bones[b];
+      ASSERT_NEAR(glm::length(p.orientation), 1.0, 1e-15) << name << " " << m.bone_names[b];
+      ASSERT_GE(p.orientation.w, 0.0);
+      // Independent of the reference: the local rotation is the rest local rotation times
+      // the joint's rotation (joint_rotation in double, within float's rounding).
+      const int j = m.joint_of_bone[b];
+      if (j >= 0) {
+        const auto& d = m.joints[static_cast<std::size_t>(j)];
+        const glm::dquat expect = m.rest_local_rotation[b] * osteon::joint_rotation(d, &fast->dof[d.first_dof]);
+        ASSERT_LT(angle_between(fast->local_rotation[b], expect), 2e-6) << name << " " << m.bone_names[b];
+      }
+    }
+  }
+  std::printf("[fast vs reference] %s, 10,000 random poses: worst position error %.3g of the skeleton's size (%.3g), "
+              "worst orientation error %.3g rad\n",
+              name, worst.position, size, worst.orientation);
+  EXPECT_LE(worst.position, 1e-5);
+  EXPECT_LE(worst.orientation, 1e-5);
+  EXPECT_GT(worst.orientation, 0.0);  // really two different computations
+}
+
+TEST(StepAccuracy, FastPathMatchesTheReferenceOnTenThousandRandomPoses13Bones) {
+  random_poses_match_the_reference(*osteon::test::builtin_model(0.01), "13 bones");
+}
+
+TEST(StepAccuracy, FastPathMatchesTheReferenceOnTenThousandRandomPoses64Bones) {
+  random_poses_match_the_reference(*osteon::test::model64(), "64 bones");
+}
+
+// Whole cycles (readings, calibration, transmissions, limits, then the pose) on both paths.
+TEST(StepAccuracy, WholeCyclesOnBothPathsAgree) {
+  for (const auto& m : {osteon::test::builtin_model(0.01), osteon::test::model64()}) {
+    auto fast = std::make_unique<PoseState>(*m, StepOptions{StepPath::fast, osteon::kOutputAll});
+    auto ref = std::make_unique<PoseState>(*m, StepOptions{StepPath::reference, osteon::kOutputAll});
+    const double size = skeleton_size(*m);
+    std::mt19937_64 g(7);
+    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    std::vector<osteon::Reading> readings(m->channel_count);
+    for (int cycle = 1; cycle <= 500; ++cycle) {
+      const std::int64_t t = cycle * 1'000'000LL;
+      for (std::size_t c = 0; c < m->channel_count; ++c)
+        readings[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m->channels[c], u(g)), t};
+      const auto sf = osteon::step(*m, *fast, readings, t);
+      const auto sr = osteon::step(*m, *ref, readings, t);
+      ASSERT_EQ(sf, sr);
+      for (std::size_t i = 0; i < m->dof_count; ++i) ASSERT_EQ(fast->dof[i], ref->dof[i]);
+      const Worst w = compare(*m, *fast, *ref, size);
+      ASSERT_LE(w.position, 1e-5) << "cycle " << cycle;
+      ASSERT_LE(w.orientation, 1e-5) << "cycle " << cycle;
+      for (std::size_t b = 0; b < m->bone_count; ++b) {
+        const auto& p = fast->bones[b];
+        const auto& q = ref->bones[b];
+        ASSERT_EQ(p.flags, q.flags);
+        // The optional outputs are computed in double from the world pose on both paths.
+        for (int i = 0; i < 3; ++i)
+          for (int k = 0; k < 3; ++k) ASSERT_NEAR(p.rotation[i][k], q.rotation[i][k], 2e-5);
+        for (int i = 0; i < 4; ++i)
+          for (int k = 0; k < 4; ++k) ASSERT_NEAR(p.skinning[i][k], q.skinning[i][k], 2e-5 * std::max(1.0, size));
+        ASSERT_NEAR(glm::length(p.skin_real), 1.0, 1e-14);
+        ASSERT_NEAR(glm::dot(p.skin_real, p.skin_dual), 0.0, 1e-14);
+        // 1.5 rad steps at 1 kHz: ~1e3 rad/s; an orientation error e gives e / dt.
+        ASSERT_LE(glm::length(p.angular_velocity - q.angular_velocity), 2.0 * 1e-5 / 1e-3) << "cycle " << cycle;
+      }
+    }
+  }
+}
+
+// Rigidity as the reference path's test has it (tests/rt_core/step_test.cpp), on the fast path
+// and on the 64-bone model too: the chain is double, so bone lengths and the centres' positions
+// in the parent frame stay exact to 1e-12 and orientations unit to 1e-14.
+TEST(StepAccuracy, FastPathSkeletonStaysRigid) {
+  for (const auto& m : {osteon::test::builtin_model(0.01), osteon::test::model64()}) {
+    auto st = std::make_unique<PoseState>(*m, kFast);
+    std::mt19937_64 g(11);
+    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    std::vector<osteon::Reading> readings(m->channel_count);
+    for (int cycle = 1; cycle <= 2000; ++cycle) {
+      const std::int64_t t = cycle * 1'000'000LL;
+      for (std::size_t c = 0; c < m->channel_count; ++c)
+        readings[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m->channels[c], u(g)), t};
+      osteon::step(*m, *st, readings, t);
+      for (std::size_t b = 0; b < m->bone_count; ++b) {
+        const int p = m->parent[b];
+        const auto& pose = st->bones[b];
+        ASSERT_NEAR(glm::length(pose.orientation), 1.0, 1e-14);
+        if (p < 0) continue;
+        const auto& pp = st->bones[static_cast<std::size_t>(p)];
+        ASSERT_NEAR(glm::length(pose.position - pp.position), glm::length(m->rest_local_position[b]), 1e-12);
+        const glm::dvec3 in_parent = glm::conjugate(pp.orientation) * (pose.position - pp.position);
+        for (int k = 0; k < 3; ++k) ASSERT_NEAR(in_parent[k], m->rest_local_position[b][k], 1e-12);
+      }
+    }
+  }
+}
+
+TEST(StepOutputs, WhatIsNotRequestedIsNaNAndWhatIsRequestedEqualsAllOutputs) {
+  auto m = osteon::test::builtin_model(0.01);
+  std::vector<osteon::Reading> readings(m->channel_count);
+  const osteon::PoseOutputs each[] = {osteon::kOutputMatrices, osteon::kOutputSkinningMatrix, osteon::kOutputDualQuaternion,
+                                      osteon::kOutputAngularVelocity};
+  for (StepPath path : {StepPath::fast, StepPath::reference}) {
+    for (osteon::PoseOutputs outs : each) {
+      auto one = std::make_unique<PoseState>(*m, StepOptions{path, outs});
+      auto all = std::make_unique<PoseState>(*m, StepOptions{path, osteon::kOutputAll});
+      for (int cycle = 1; cycle <= 3; ++cycle) {
+        const std::int64_t t = cycle * 1'000'000LL;
+        for (std::size_t c = 0; c < m->channel_count; ++c)
+          readings[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m->channels[c], 0.1 * cycle), t};
+        osteon::step(*m, *one, readings, t);
+        osteon::step(*m, *all, readings, t);
+      }
+      for (std::size_t b = 0; b < m->bone_count; ++b) {
+        const auto& p = one->bones[b];
+        const auto& q = all->bones[b];
+        EXPECT_EQ(p.position, q.position);
+        EXPECT_EQ(p.orientation, q.orientation);
+        const bool mat = (outs & osteon::kOutputMatrices) != 0, skin = (outs & osteon::kOutputSkinningMatrix) != 0,
+                   dq = (outs & osteon::kOutputDualQuaternion) != 0, vel = (outs & osteon::kOutputAngularVelocity) != 0;
+        EXPECT_EQ(mat, p.rotation == q.rotation && p.transform == q.transform) << int{outs};
+        EXPECT_EQ(!mat, std::isnan(p.rotation[1][2]) && std::isnan(p.transform[3][0])) << int{outs};
+        EXPECT_EQ(skin, p.skinning == q.skinning) << int{outs};
+        EXPECT_EQ(!skin, std::isnan(p.skinning[3][1])) << int{outs};
+        EXPECT_EQ(dq, p.skin_real == q.skin_real && p.skin_dual == q.skin_dual) << int{outs};
+        EXPECT_EQ(!dq, std::isnan(p.skin_real.w) && std::isnan(p.skin_dual.z)) << int{outs};
+        EXPECT_EQ(vel, p.angular_velocity == q.angular_velocity) << int{outs};
+        EXPECT_EQ(!vel, std::isnan(p.angular_velocity.y)) << int{outs};
+      }
+    }
+  }
+  // configure() switches a state's path and outputs (and resets it).
+  PoseState st(*m);
+  EXPECT_EQ(st.options, (StepOptions{StepPath::fast, osteon::kOutputWorldPose}));
+  st.configure(*m, {StepPath::reference, osteon::kOutputMatrices});
+  EXPECT_EQ(st.options.path, StepPath::reference);
+  EXPECT_FALSE(std::isnan(st.bones[0].rotation[0][0]));
+  EXPECT_TRUE(std::isnan(st.bones[0].skinning[0][0]));
+}
+
+TEST(StepOutputs, NamesParse) {
+  StepPath p = StepPath::fast;
+  EXPECT_TRUE(osteon::parse_step_path("reference", p));
+  EXPECT_EQ(p, StepPath::reference);
+  EXPECT_STREQ(osteon::step_path_name(p), "reference");
+  EXPECT_FALSE(osteon::parse_step_path("quick", p));
+  osteon::PoseOutputs o = 0;
+  EXPECT_TRUE(osteon::parse_pose_output("angular_velocity", o));
+  EXPECT_EQ(o, osteon::kOutputAngularVelocity);
+  EXPECT_FALSE(osteon::parse_pose_output("velocity", o));
+}
+
+}  // namespace
