@@ -129,28 +129,43 @@ void forward_kinematics_fast(const SkeletonModel& model, PoseState& st) noexcept
   local_pass(j, j + kMaxBones, j + 2 * kMaxBones, j + 3 * kMaxBones, f.rest_w.data(), f.rest_x.data(), f.rest_y.data(),
              f.rest_z.data(), l, l + kMaxBones, l + 2 * kMaxBones, l + 3 * kMaxBones, n);
 
-  // 4. The chain, in double, parent before child (index kMaxBones: the identity).
+  // 4. The chain, in double, parent before child (index kMaxBones: the identity), and in the
+  // same loop the output: renormalised (one Newton step of 1/sqrt; the chain's own norm stays
+  // within 1e-15 of 1, as its factors are unit to 1e-16) with w >= 0. Written out rather than
+  // with GLM's operators: the loop is the serial part of the path.
   const double* lw = st.fast_local.data();
+  const double* lx = lw + kMaxBones;
+  const double* ly = lw + 2 * kMaxBones;
+  const double* lz = lw + 3 * kMaxBones;
   st.fast_world[kMaxBones] = glm::dquat(1.0, 0.0, 0.0, 0.0);
   st.fast_position[kMaxBones] = glm::dvec3(0.0);
+  if ((st.options.outputs & kOutputAngularVelocity) != 0)  // once per cycle, outside the bone loop
+    for (std::size_t b = 0; b < model.bone_count; ++b) st.previous_orientation[b] = st.bones[b].orientation;
   const std::size_t bones = model.bone_count;
   for (std::size_t b = 0; b < bones; ++b) {
     const std::size_t p = f.parent[b];
-    const glm::dquat pw = st.fast_world[p];
-    const glm::dquat local(lw[b], lw[kMaxBones + b], lw[2 * kMaxBones + b], lw[3 * kMaxBones + b]);
-    st.fast_world[b] = pw * local;
-    st.fast_position[b] = st.fast_position[p] + pw * model.rest_local_position[b];
-  }
-  if ((st.options.outputs & kOutputAngularVelocity) != 0)  // once per cycle, outside the bone loop
-    for (std::size_t b = 0; b < bones; ++b) st.previous_orientation[b] = st.bones[b].orientation;
-  for (std::size_t b = 0; b < bones; ++b) {
-    glm::dquat q = st.fast_world[b];
-    const double g = (3.0 - glm::dot(q, q)) * 0.5;  // one Newton step of 1/sqrt: exact to 1e-16 here
-    q *= q.w < 0.0 ? -g : g;
+    const glm::dquat& pq = st.fast_world[p];
+    const glm::dvec3& pp = st.fast_position[p];
+    const double pw = pq.w, px = pq.x, py = pq.y, pz = pq.z;
+    const double aw = lw[b], ax = lx[b], ay = ly[b], az = lz[b];
+    const double w = pw * aw - px * ax - py * ay - pz * az;
+    const double x = pw * ax + px * aw + py * az - pz * ay;
+    const double y = pw * ay - px * az + py * aw + pz * ax;
+    const double z = pw * az + px * ay - py * ax + pz * aw;
+    // Position: parent + parent's rotation of the rest offset (v + w t + u x t, t = 2 u x v).
+    const glm::dvec3& v = model.rest_local_position[b];
+    const double tx = 2.0 * (py * v.z - pz * v.y), ty = 2.0 * (pz * v.x - px * v.z), tz = 2.0 * (px * v.y - py * v.x);
+    const double qx = pp.x + v.x + pw * tx + (py * tz - pz * ty);
+    const double qy = pp.y + v.y + pw * ty + (pz * tx - px * tz);
+    const double qz = pp.z + v.z + pw * tz + (px * ty - py * tx);
+    st.fast_world[b] = glm::dquat(w, x, y, z);
+    st.fast_position[b] = glm::dvec3(qx, qy, qz);
+    double g = (3.0 - (w * w + x * x + y * y + z * z)) * 0.5;
+    g = w < 0.0 ? -g : g;
     BonePose& out = st.bones[b];
-    out.orientation = q;
-    out.position = st.fast_position[b];
-    st.local_rotation[b] = glm::dquat(lw[b], lw[kMaxBones + b], lw[2 * kMaxBones + b], lw[3 * kMaxBones + b]);
+    out.orientation = glm::dquat(g * w, g * x, g * y, g * z);
+    out.position = glm::dvec3(qx, qy, qz);
+    st.local_rotation[b] = glm::dquat(aw, ax, ay, az);
   }
 }
 

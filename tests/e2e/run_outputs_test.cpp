@@ -38,6 +38,9 @@ namespace {
 using osteon::test::TempDir;
 
 constexpr double kHalfCount = 0.5 * 2.0 * std::numbers::pi / 4096.0;  // rad
+// The step's fast path (the default): each orientation within 1e-5 rad of the exact pose
+// (rt_core/step.hpp), so an angle between two bones within 2e-5.
+constexpr double kStepPathTol = 2e-5;
 
 // The script, recomputed from the mock's own motion description (not from osteon's decoding).
 struct Script {
@@ -231,9 +234,9 @@ TEST(EndToEnd, OsteonRunFeedsUdpOpenIgtlinkAndSharedMemoryClientsWithTheScripted
               static_cast<unsigned long long>(missing));
   for (const auto& p : packets) {
     ASSERT_EQ(p.bone_count, bones.size());
-    EXPECT_NEAR(quat_angle_between(p.bones[thigh_l].rotation, p.bones[shin_l].rotation), script.knee(script.knee_l, p.t_ns), kHalfCount + 1e-9)
+    EXPECT_NEAR(quat_angle_between(p.bones[thigh_l].rotation, p.bones[shin_l].rotation), script.knee(script.knee_l, p.t_ns), kHalfCount + kStepPathTol)
         << "UDP seq " << p.seq;
-    EXPECT_NEAR(quat_angle_between(p.bones[thigh_r].rotation, p.bones[shin_r].rotation), script.knee(script.knee_r, p.t_ns), kHalfCount + 1e-9)
+    EXPECT_NEAR(quat_angle_between(p.bones[thigh_r].rotation, p.bones[shin_r].rotation), script.knee(script.knee_r, p.t_ns), kHalfCount + kStepPathTol)
         << "UDP seq " << p.seq;
   }
   // The knees really moved through the run (not a trivially still pose).
@@ -260,7 +263,7 @@ TEST(EndToEnd, OsteonRunFeedsUdpOpenIgtlinkAndSharedMemoryClientsWithTheScripted
   std::size_t shm_matched = 0;
   for (const auto& p : shm_poses) {
     ASSERT_EQ(p.bone_count, bones.size());
-    EXPECT_NEAR(quat_angle_between(p.bones[thigh_l].rotation, p.bones[shin_l].rotation), script.knee(script.knee_l, p.t_ns), kHalfCount + 1e-9)
+    EXPECT_NEAR(quat_angle_between(p.bones[thigh_l].rotation, p.bones[shin_l].rotation), script.knee(script.knee_l, p.t_ns), kHalfCount + kStepPathTol)
         << "shm seq " << p.seq;
     const auto* u = udp_by_seq(p.seq);
     if (u == nullptr) continue;  // only a frame osteon counted as lost to UDP (checked below)
