@@ -65,6 +65,7 @@ add_subdirectory(outputs)
 add_subdirectory(bridge)
 add_subdirectory(hil_mocks)
 if(OSTEON_BUILD_APPS)
+  add_subdirectory(web)  # the operator page (osteon run/demo --web): the daemon's, not a library of the API
   add_subdirectory(apps/osteon)
   # The peer of the hardware-in-the-loop VM (tests/hil, x86-64 guest): native builds only.
   if(NOT CMAKE_CROSSCOMPILING)

@@ -74,6 +74,8 @@ zlib1g (>= 1:1.2.3.3.dfsg-1), libstdc++6 (>= 12), libgcc-s1 (>= 3.0), libc6 (>= 
 if(OSTEON_WITH_OPENIGTLINK)  # native builds only (libopenigtlink-dev has no foreign-arch copy)
   string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libopenigtlink1.11 (>= 1.11.0)")
 endif()
+# The operator page (osteon run|demo --web) loads three.js from Debian's libjs-three.
+string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libjs-three")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 
 # Everything `cmake --install` installs, plus the unit's component.

@@ -2,7 +2,7 @@
 # `osteon demo` (and a kind = "mock" transport in `osteon run`) takes the mock mannequin from
 # osteon::hil_mocks through the bridge's transport factory seam.
 add_executable(osteon main.cpp)
-target_link_libraries(osteon PRIVATE osteon::bridge osteon::hil_mocks osteon::viz osteon::outputs osteon::anatomy
+target_link_libraries(osteon PRIVATE osteon::bridge osteon::web osteon::hil_mocks osteon::viz osteon::outputs osteon::anatomy
   osteon::rt_core CLI11::CLI11 fmt::fmt)
 osteon_target_warnings(osteon)
 # Only the libraries osteon calls end up NEEDED (assimp's config drags in draco and minizip),

@@ -22,6 +22,7 @@
 #include <osteon/viz/figure.hpp>
 #include <osteon/viz/gltf_export.hpp>
 #include <osteon/outputs/build_info.hpp>
+#include <osteon/web/server.hpp>
 
 #include <chrono>
 #include <csignal>
@@ -222,7 +223,28 @@ struct RunArgs {
   std::string record;          // --record DIR
   double record_max_mb = 1024;  // --record-max-mb
   std::string config_path;     // for the recording's meta
+  std::string web;             // --web [ADDR:]PORT (over the config's [web] listen)
 };
+
+// The operator page (`--web`, or the config's [web] listen), before the loop starts: its own
+// snapshot reader. nullptr (and no error) when neither asks for it.
+osteon::Result<std::unique_ptr<osteon::WebServer>> start_web(osteon::Pipeline& p, const RunArgs& a) {
+  const std::string& listen = a.web.empty() ? p.mannequin().web_listen : a.web;
+  if (listen.empty()) return std::unique_ptr<osteon::WebServer>();
+  auto addr = osteon::parse_web_listen(listen);
+  if (!addr) return std::unexpected(osteon::Error{addr.error().kind, "--web " + addr.error().message});
+  auto reader = p.add_snapshot_reader();
+  if (!reader) return std::unexpected(reader.error());
+  osteon::WebOptions wo;
+  wo.listen = *addr;
+  auto server = osteon::WebServer::start(p, **reader, wo);
+  if (!server) return std::unexpected(server.error());
+  const bool loopback = addr->address.starts_with("127.") || addr->address == "::1";
+  fmt::print(stderr, "osteon: web: operator page on {} ({}; read-only)\n", (*server)->url(),
+             loopback ? "this machine only" : "reachable from the network: see README, \"The operator page\"");
+  fmt::print(stderr, "osteon: web: calibration-zero token {}\n", (*server)->token());
+  return server;
+}
 
 void print_rt_log(osteon::RtLog& log, bool tty) {
   log.drain([&](const osteon::RtLogMessage& msg) {
@@ -255,6 +277,8 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     if (auto ok = p->record(ro); !ok) return report(ok.error());
     fmt::print(stderr, "osteon: recording the raw input to {} (at most {:.0f} MB)\n", a.record, a.record_max_mb);
   }
+  auto web = start_web(*p, a);
+  if (!web) return report(web.error());
   if (auto ok = p->start(max_cycles); !ok) return report(ok.error());
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::uint64_t last_cycles = 0;
@@ -282,6 +306,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     last = now;
   }
   p->stop();  // joins the loop, stops the recorder, the outputs send what is queued
+  if (*web) (*web)->stop();
   print_rt_log(p->log(), tty);
   if (auto* rec = p->recorder()) {
     const auto rc = rec->counters();
@@ -406,6 +431,10 @@ int main(int argc, char** argv) {
     sc->add_option("--record-max-mb", ra.record_max_mb, "stop recording at this size (MB, all logs)")->check(CLI::PositiveNumber);
   };
   add_record_flags(demo);
+  auto add_web_flag = [&](CLI::App* sc) {
+    sc->add_option("--web", ra.web, "serve the operator page on [ADDR:]PORT (default address 127.0.0.1; README, \"The operator page\")");
+  };
+  add_web_flag(demo);
   auto* run = app.add_subcommand("run", "run the real-time loop on a mannequin config");
   run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
@@ -413,6 +442,7 @@ int main(int argc, char** argv) {
   run->add_option("--stats", ra.stats, "at exit, write the sources' counters and link state changes as JSON to FILE");
   add_output_flags(run);
   add_record_flags(run);
+  add_web_flag(run);
   std::string replay_dir;
   double replay_speed = 1.0;
   bool replay_afap = false;

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <arpa/inet.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -82,6 +83,7 @@ class CanSource final : public Source {
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
   LinkCounters counters() const noexcept override { return t_->counters(); }
+  IntegrityCounters integrity() const noexcept override { return d_.counters().integrity; }
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
@@ -133,6 +135,7 @@ class HidSource final : public Source {
   std::string describe() const override { return what_; }
   LinkState state() const noexcept override { return t_->state(); }
   LinkCounters counters() const noexcept override { return t_->counters(); }
+  IntegrityCounters integrity() const noexcept override { return d_.counters().integrity; }
   RecordedTransport stream() const override { return {StreamKind::hid, what_}; }
   std::string stats_json() const override {
     const auto& c = d_.counters();
@@ -752,6 +755,27 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
   }
   // Outputs.
   m.outputs = parse_outputs(doc, c, errors);
+  // The operator page.
+  if (const toml::node* wn = doc.get("web")) {
+    const toml::table* wt = wn->as_table();
+    if (wt == nullptr) {
+      push(c.error(wn, "web", "must be a table: [web] listen = \"ADDR:PORT\""));
+    } else {
+      for (const auto& [k, v] : *wt)
+        if (k.str() != "listen") push(c.error(&v, fmt::format("web.{}", k.str()), "unknown key (only listen = \"ADDR:PORT\")"));
+      if (const toml::node* ln = wt->get("listen")) {
+        const auto listen = ln->value<std::string>();
+        Result<WebListen> parsed = listen ? parse_web_listen(*listen)
+                                          : Result<WebListen>(fail(ErrorKind::invalid, "must be a string \"ADDR:PORT\""));
+        if (!parsed)
+          push(c.error(ln, "web.listen", parsed.error().message));
+        else if (parsed->port == 0)
+          push(c.error(ln, "web.listen", "the port must be 1..65535"));
+        else
+          m.web_listen = *listen;
+      }
+    }
+  }
   // Transports (they name the model's channels: checked when the model built).
   const toml::array* ts = doc["transports"].as_array();
   if (ts == nullptr || ts->empty()) {
@@ -802,6 +826,43 @@ Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& st, const 
     const ChannelState& cs = st.channels[c];
     if (!cs.seen || cs.faulted) continue;
     // The zero offset that makes the current reading read 0 (unwrapped counts, or radians).
+    set.entries.push_back({model.channel_names[c], cs.unwrapped});
+  }
+  if (set.entries.empty()) return fail(ErrorKind::invalid, fmt::format("{}: no channel has a reading to capture", m.source));
+  if (auto ok = save_calibration(set, file); !ok) return std::unexpected(ok.error());
+  return set.entries.size();
+}
+
+Result<WebListen> parse_web_listen(std::string_view text) {
+  WebListen w;
+  std::string_view port = text;
+  const auto colon = text.rfind(':');
+  if (colon != std::string_view::npos) {
+    std::string_view addr = text.substr(0, colon);
+    port = text.substr(colon + 1);
+    const bool v6 = addr.size() >= 2 && addr.front() == '[' && addr.back() == ']';
+    if (v6) addr = addr.substr(1, addr.size() - 2);
+    const std::string a(addr);
+    unsigned char buf[16];
+    if (a.empty() || inet_pton(v6 ? AF_INET6 : AF_INET, a.c_str(), buf) != 1)
+      return fail(ErrorKind::invalid,
+                  fmt::format("\"{}\": the address must be a numeric IPv4 address or a bracketed IPv6 one ([::1])", text));
+    w.address = a;
+  }
+  unsigned pv = 0;
+  auto [ptr, ec] = std::from_chars(port.data(), port.data() + port.size(), pv);
+  if (port.empty() || ec != std::errc() || ptr != port.data() + port.size() || pv > 65535)
+    return fail(ErrorKind::invalid, fmt::format("\"{}\": the port must be a number 0..65535", text));
+  w.port = static_cast<std::uint16_t>(pv);
+  return w;
+}
+
+Result<std::size_t> capture_zero(const Mannequin& m, const CycleSnapshot& snap, const std::filesystem::path& file) {
+  const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+  CalibrationSet set;
+  for (std::size_t c = 0; c < model.channel_count && c < snap.channel_count; ++c) {
+    const ChannelSample& cs = snap.channels[c];
+    if (cs.health == ChannelHealth::unseen || cs.health == ChannelHealth::faulted) continue;
     set.entries.push_back({model.channel_names[c], cs.unwrapped});
   }
   if (set.entries.empty()) return fail(ErrorKind::invalid, fmt::format("{}: no channel has a reading to capture", m.source));
@@ -899,6 +960,7 @@ void fill_snapshot(const SkeletonModel& model, const PoseState& st, std::int64_t
     o.angle = cs.angle;
     o.filtered = cs.filtered;
     o.last_ns = cs.seen ? cs.last_ns : 0;
+    o.unwrapped = cs.unwrapped;
     o.health = !cs.seen ? ChannelHealth::unseen
                : cs.faulted ? ChannelHealth::faulted
                : t_ns - cs.last_ns > model.channels[c].stale_timeout_ns ? ChannelHealth::stale
@@ -928,6 +990,7 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
   for (std::size_t i = 0; i < nsrc; ++i) {
     snap.transports[i].state = m.sources[i]->state();
     snap.transports[i].link = m.sources[i]->counters();
+    snap.transports[i].integrity = m.sources[i]->integrity();
   }
   if (stats != nullptr) {
     LoopSample& l = snap.loop;

@@ -175,7 +175,22 @@ bool Pipeline::latest(CycleSnapshot& out) noexcept {
 std::string Pipeline::stats_json() const { return osteon::stats_json(m_, stats_, link_events_); }
 
 Result<void> Pipeline::reload_calibration() noexcept {
-  return guarded("reload_calibration", [&]() -> Result<void> { return osteon::reload_calibration(m_); });
+  return guarded("reload_calibration", [&]() -> Result<void> {
+    std::lock_guard lock(reload_mutex_);  // not the cycle's: it only loads the active model
+    return osteon::reload_calibration(m_);
+  });
+}
+
+Result<std::size_t> Pipeline::capture_zero(const CycleSnapshot& snapshot) noexcept {
+  return guarded("capture_zero", [&]() -> Result<std::size_t> {
+    std::lock_guard lock(reload_mutex_);
+    if (m_.calibration_file.empty())
+      return fail(ErrorKind::invalid, fmt::format("{}: no [calibration] file to write", m_.source));
+    auto n = osteon::capture_zero(m_, snapshot, m_.calibration_file);
+    if (!n) return std::unexpected(n.error());
+    if (auto ok = osteon::reload_calibration(m_); !ok) return std::unexpected(ok.error());
+    return *n;
+  });
 }
 
 }  // namespace osteon

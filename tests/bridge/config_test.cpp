@@ -339,3 +339,40 @@ TEST(Config, AnIncludeCycleIsAnErrorNotALoop) {
 }
 
 }  // namespace
+
+namespace {
+TEST(Config, WebListenParsesRoundTripsThroughPrintAndNamesItsKeyWhenWrong) {
+  TempDir dir;
+  const std::string base = head("builtin") + "[[transports]]\nkind = \"can\"\ninterface = \"can0\"\n";
+  const auto p = dir.write("m.toml", base + "[web]\nlisten = \"0.0.0.0:8080\"\n");
+  ConfigReport rep;
+  auto m = load(p, rep);
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->web_listen, "0.0.0.0:8080");
+  // osteon check --print keeps it: the printed config loads to the same listen address.
+  const auto printed = dir.write("printed.toml", rep.resolved);
+  ConfigReport rep2;
+  auto m2 = load(printed, rep2);
+  ASSERT_TRUE(m2) << m2.error().message << "\n" << rep.resolved;
+  EXPECT_EQ(m2->web_listen, "0.0.0.0:8080");
+  EXPECT_NE(rep.resolved.find("[web]"), std::string::npos);
+  // No [web]: no page.
+  const auto none = dir.write("none.toml", base);
+  ConfigReport rep3;
+  auto m3 = load(none, rep3);
+  ASSERT_TRUE(m3);
+  EXPECT_TRUE(m3->web_listen.empty());
+  // Errors name web.listen (or the unknown key) and its line.
+  for (const auto& [text, key] : {std::pair{"listen = \"localhost:8080\"", "web.listen"},
+                                  std::pair{"listen = \"127.0.0.1:0\"", "web.listen"},
+                                  std::pair{"listen = \"127.0.0.1:99999\"", "web.listen"},
+                                  std::pair{"listen = 8080", "web.listen"}, std::pair{"port = 8080", "web.port"}}) {
+    const auto bad = dir.write("bad.toml", base + "[web]\n" + text + "\n");
+    ConfigReport r;
+    auto b = load(bad, r);
+    ASSERT_FALSE(b) << text;
+    EXPECT_EQ(b.error().key, key) << text;
+    EXPECT_EQ(b.error().line, 9U) << text << ": " << b.error().message;
+  }
+}
+}  // namespace

@@ -64,7 +64,9 @@ foreach(f usr/bin/osteon
           usr/lib/cmake/osteon/osteonConfigVersion.cmake
           usr/lib/cmake/osteon/osteonTargets.cmake
           usr/share/osteon/examples/can-mannequin.toml
-          usr/share/osteon/examples/demo-mannequin.toml)
+          usr/share/osteon/examples/demo-mannequin.toml
+          usr/share/osteon/web/index.html usr/share/osteon/web/app.js usr/share/osteon/web/view3d.js
+          usr/share/osteon/web/style.css)
   check("${f} in the package" EXISTS ${root}/${f})
 endforeach()
 if(EXISTS ${root}/etc)

@@ -38,6 +38,9 @@ class Source {
   // The transport's link counters (received, dropped, errors, reconnects). noexcept, no
   // allocation: the cycle copies them into its snapshot.
   [[nodiscard]] virtual LinkCounters counters() const noexcept = 0;
+  // The decoders' integrity counters (reference protocol: CRC mismatches, rolling-counter
+  // repeats and skips). noexcept, no allocation: the cycle copies them into its snapshot.
+  [[nodiscard]] virtual IntegrityCounters integrity() const noexcept { return {}; }
   // What it reads, for a recording: the stream kind and (CAN) the interface name in can.log.
   [[nodiscard]] virtual RecordedTransport stream() const = 0;
   // The transport's and decoders' counters as one JSON object (osteon run --stats); not from
@@ -127,6 +130,7 @@ struct Mannequin {
   // triple buffer (readers are added before the loop starts: add_snapshot_reader).
   std::unique_ptr<CycleSnapshot> snapshot = std::make_unique<CycleSnapshot>();
   std::vector<std::unique_ptr<SnapshotChannel>> snapshot_readers;
+  std::string web_listen;  // [web] listen = "ADDR:PORT" (empty: no operator page)
 
   Mannequin() = default;
   Mannequin(Mannequin&& o) noexcept
@@ -139,7 +143,8 @@ struct Mannequin {
         loop(o.loop),
         calibration_file(std::move(o.calibration_file)),
         snapshot(std::move(o.snapshot)),
-        snapshot_readers(std::move(o.snapshot_readers)) {}
+        snapshot_readers(std::move(o.snapshot_readers)),
+        web_listen(std::move(o.web_listen)) {}
   // A new reader of the cycle's snapshots (load time, before the loop runs): one thread takes
   // from it (SnapshotChannel::take / front).
   SnapshotChannel& add_snapshot_reader() {
@@ -184,6 +189,20 @@ struct ConfigReport {
 // Captures the current readings as the neutral pose ("this is zero") and writes the
 // calibration file atomically.
 [[nodiscard]] Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& state, const std::filesystem::path& file);
+
+// The operator page's address (`--web [ADDR:]PORT`, [web] listen = "ADDR:PORT"): ADDR a numeric
+// IPv4 address or a bracketed IPv6 one ("[::1]"), 127.0.0.1 when left out; PORT 0..65535 (0: any
+// free port, given on stderr). Errors say what is wrong with `text`.
+struct WebListen {
+  std::string address = "127.0.0.1";
+  std::uint16_t port = 0;
+};
+[[nodiscard]] Result<WebListen> parse_web_listen(std::string_view text);
+// capture_zero from a cycle's snapshot (the operator page: the daemon's own live readings, off
+// the real-time thread): each channel seen and not faulted gets the zero that makes its current
+// reading read 0. Writes the file atomically.
+[[nodiscard]] Result<std::size_t> capture_zero(const Mannequin& m, const CycleSnapshot& snapshot,
+                                               const std::filesystem::path& file);
 
 // The reference protocol's DBC and HID report map (firmware_bridge/data), built in.
 [[nodiscard]] std::string_view reference_dbc_text() noexcept;

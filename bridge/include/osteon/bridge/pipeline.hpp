@@ -90,6 +90,10 @@ class Pipeline {
   [[nodiscard]] std::string stats_json() const;
   // Reloads the calibration file; installed for the next cycle (SIGHUP in `osteon run`).
   [[nodiscard]] Result<void> reload_calibration() noexcept;
+  // The zero of every channel with a reading in `snapshot` (a live one, from a snapshot reader)
+  // written atomically to the config's [calibration] file, then installed as reload_calibration()
+  // does. Returns the number of channels captured. Not real-time.
+  [[nodiscard]] Result<std::size_t> capture_zero(const CycleSnapshot& snapshot) noexcept;
 
  private:
   explicit Pipeline(Mannequin m);
@@ -103,6 +107,7 @@ class Pipeline {
   RtLog log_;
   SnapshotChannel* latest_ = nullptr;
   std::mutex latest_mutex_;
+  std::mutex reload_mutex_;  // SIGHUP and the operator page's capture may reload at the same time
   std::vector<std::string> warnings_;
   std::vector<LinkEvent> link_events_;
   std::atomic<bool> stop_{false}, running_{false}, started_{false}, ready_{false};

@@ -7,6 +7,7 @@
 // (bones, channels, DOFs, transports) are not copied per cycle: they are the model's and the
 // mannequin's, fixed at load time (Pipeline::model(), Pipeline::transport_names()).
 #include <osteon/drivers/transport.hpp>
+#include <osteon/firmware_bridge/integrity.hpp>
 #include <osteon/rt_core/limits.hpp>
 #include <osteon/rt_core/step.hpp>
 #include <osteon/rt_core/triple_buffer.hpp>
@@ -37,12 +38,14 @@ struct ChannelSample {
   double filtered = 0.0;  // after its filter: what the joints use (rad)
   std::int64_t last_ns = 0;  // CLOCK_MONOTONIC of its last reading (0: never)
   ChannelHealth health = ChannelHealth::unseen;
+  double unwrapped = 0.0;  // continuous counts (absolute / incremental) or radians: what a zero captures
 };
 
 struct TransportSample {
   LinkState state = LinkState::closed;
   LinkCounters link;     // received, dropped, errors, reconnects
   std::uint32_t readings = 0;  // readings this source produced in this cycle
+  IntegrityCounters integrity;  // its decoders': corrupted (CRC), repeated and skipped (counter)
 };
 
 struct LoopSample {
