@@ -4,6 +4,10 @@
 # network namespace of its own (unshare -n, only lo up).
 osteon_add_test(osteon_web_tests SOURCES web_test.cpp
   LIBS osteon::web osteon::bridge osteon::hil_mocks LABELS host)
+# The browser tests once per CI run: in the dev build only (not under the sanitizers).
+if(OSTEON_SANITIZE)
+  return()
+endif()
 add_executable(osteon_web_fixture web_fixture.cpp)
 target_link_libraries(osteon_web_fixture PRIVATE osteon::web osteon::bridge osteon::hil_mocks)
 osteon_target_warnings(osteon_web_fixture)

@@ -82,7 +82,7 @@ std::optional<std::filesystem::path> under(const std::filesystem::path& root, st
   std::error_code ec;
   const auto base = std::filesystem::weakly_canonical(root, ec);
   if (ec) return std::nullopt;
-  const auto full = std::filesystem::weakly_canonical(base / std::string(rel), ec);
+  auto full = std::filesystem::weakly_canonical(base / std::string(rel), ec);
   if (ec) return std::nullopt;
   const auto b = base.string() + "/";
   if (full.string().compare(0, b.size(), b) != 0) return std::nullopt;
@@ -423,12 +423,13 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   void run(http::request<http::string_body> req) {
+    req_ = std::move(req);  // kept until the handshake's answer went out
     beast::get_lowest_layer(ws_).expires_never();
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& r) { r.set(http::field::server, "osteon"); }));
     ws_.read_message_max(4096);
-    ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
+    ws_.async_accept(req_, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
       if (self->s_.stopped_.load() || self->s_.clients_.size() >= self->s_.o_.max_clients) {
         self->close();
@@ -484,6 +485,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
   websocket::stream<beast::tcp_stream> ws_;
   WebServer::Impl& s_;
+  http::request<http::string_body> req_;
   beast::flat_buffer in_;
   std::shared_ptr<const std::string> out_;
   bool writing_ = false, closed_ = false;
