@@ -262,7 +262,12 @@ TEST_F(WebServerTest, AClientThatStopsReadingNeverHoldsUpTheOthersOrTheCycle) {
   WsReader r{live};
   const std::uint64_t cycles0 = p_->stats().cycles.load();
   const auto t0 = std::chrono::steady_clock::now();
-  r.read_for(3000ms);
+  // Until the stalled client was dropped (its send buffer filled, then stall_timeout_ms), at
+  // least 3 s, at most 15 s.
+  do {
+    r.read_for(500ms);
+  } while ((std::chrono::steady_clock::now() - t0 < 3s || server_->counters().dropped_clients == 0) &&
+           std::chrono::steady_clock::now() - t0 < 15s);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::uint64_t cycles = p_->stats().cycles.load() - cycles0;
   const WebCounters c = server_->counters();
