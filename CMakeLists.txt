@@ -80,6 +80,7 @@ if(OSTEON_WITH_DDS)
 endif()
 add_subdirectory(hil_mocks)
 if(OSTEON_BUILD_APPS)
+  add_subdirectory(web)  # the operator page (osteon run/demo --web): the daemon's, not a library of the API
   add_subdirectory(apps/osteon)
   # The peer of the hardware-in-the-loop VM (tests/hil, x86-64 guest): native builds only.
   if(NOT CMAKE_CROSSCOMPILING)

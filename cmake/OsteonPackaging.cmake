@@ -77,6 +77,8 @@ endif()
 if(OSTEON_WITH_DDS)  # the DDS output: libddsc.so.0debian
   string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libddsc0debian (>= 0.10.2)")
 endif()
+# The operator page (osteon run|demo --web) loads three.js from Debian's libjs-three.
+string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libjs-three")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 
 # Everything `cmake --install` installs, plus the unit's component.

@@ -29,6 +29,7 @@
 #else
 #define OSTEON_DDS_SUMMARY "DDS output: no (built with OSTEON_WITH_DDS=OFF)"
 #endif
+#include <osteon/web/server.hpp>
 
 #include <chrono>
 #include <csignal>
@@ -256,7 +257,28 @@ struct RunArgs {
   double record_max_mb = 1024;  // --record-max-mb
   std::string config_path;     // for the recording's meta
   std::string dds_default_id;  // the DDS output's mannequin id without --dds-id / mannequin_id
+  std::string web;             // --web [ADDR:]PORT (over the config's [web] listen)
 };
+
+// The operator page (`--web`, or the config's [web] listen), before the loop starts: its own
+// snapshot reader. nullptr (and no error) when neither asks for it.
+osteon::Result<std::unique_ptr<osteon::WebServer>> start_web(osteon::Pipeline& p, const RunArgs& a) {
+  const std::string& listen = a.web.empty() ? p.mannequin().web_listen : a.web;
+  if (listen.empty()) return std::unique_ptr<osteon::WebServer>();
+  auto addr = osteon::parse_web_listen(listen);
+  if (!addr) return std::unexpected(osteon::Error{addr.error().kind, "--web " + addr.error().message});
+  auto reader = p.add_snapshot_reader();
+  if (!reader) return std::unexpected(reader.error());
+  osteon::WebOptions wo;
+  wo.listen = *addr;
+  auto server = osteon::WebServer::start(p, **reader, wo);
+  if (!server) return std::unexpected(server.error());
+  const bool loopback = addr->address.starts_with("127.") || addr->address == "::1";
+  fmt::print(stderr, "osteon: web: operator page on {} ({}; read-only)\n", (*server)->url(),
+             loopback ? "this machine only" : "reachable from the network: see README, \"The operator page\"");
+  fmt::print(stderr, "osteon: web: calibration-zero token {}\n", (*server)->token());
+  return server;
+}
 
 void print_rt_log(osteon::RtLog& log, bool tty) {
   log.drain([&](const osteon::RtLogMessage& msg) {
@@ -320,6 +342,8 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     if (auto ok = p->record(ro); !ok) return report(ok.error());
     fmt::print(stderr, "osteon: recording the raw input to {} (at most {:.0f} MB)\n", a.record, a.record_max_mb);
   }
+  auto web = start_web(*p, a);
+  if (!web) return report(web.error());
   if (auto ok = p->start(max_cycles); !ok) return report(ok.error());
   const bool tty = isatty(STDERR_FILENO) != 0;
   std::uint64_t last_cycles = 0;
@@ -349,6 +373,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     last = now;
   }
   p->stop();  // joins the loop, stops the recorder, the outputs send what is queued
+  if (*web) (*web)->stop();
   print_rt_log(p->log(), tty);
 #if OSTEON_HAVE_DDS
   if (dds) {
@@ -493,6 +518,10 @@ int main(int argc, char** argv) {
     sc->add_option("--record-max-mb", ra.record_max_mb, "stop recording at this size (MB, all logs)")->check(CLI::PositiveNumber);
   };
   add_record_flags(demo);
+  auto add_web_flag = [&](CLI::App* sc) {
+    sc->add_option("--web", ra.web, "serve the operator page on [ADDR:]PORT (default address 127.0.0.1; README, \"The operator page\")");
+  };
+  add_web_flag(demo);
   auto* run = app.add_subcommand("run", "run the real-time loop on a mannequin config");
   run->add_option("config", config, "mannequin config (TOML, osteon-mannequin/1)")->required();
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
@@ -501,6 +530,7 @@ int main(int argc, char** argv) {
   add_output_flags(run);
   add_dds_flags(run);
   add_record_flags(run);
+  add_web_flag(run);
   std::string replay_dir;
   double replay_speed = 1.0;
   bool replay_afap = false;
