@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <cstddef>
 #include <cstring>
+#include <utility>
 
 namespace osteon {
 namespace {
@@ -32,6 +33,37 @@ bool valid_name(std::string_view n) {
   return true;
 }
 
+// The mapping of the segment, owned: unmapped by its destructor only. ShmOutput holds one from
+// start() until it is destroyed, so whatever may still be inside publish() (a cycle racing
+// stop()) writes to mapped memory: the unmap is tied to the object's lifetime, which its owner
+// (the output set, then the pipeline) ends only after the real-time thread was joined.
+class Mapping {
+ public:
+  Mapping() = default;
+  Mapping(void* p, std::size_t n) noexcept : p_(p), n_(n) {}
+  Mapping(Mapping&& o) noexcept : p_(std::exchange(o.p_, nullptr)), n_(o.n_) {}
+  Mapping& operator=(Mapping&& o) noexcept {
+    if (this != &o) {
+      reset();
+      p_ = std::exchange(o.p_, nullptr);
+      n_ = o.n_;
+    }
+    return *this;
+  }
+  Mapping(const Mapping&) = delete;
+  Mapping& operator=(const Mapping&) = delete;
+  ~Mapping() { reset(); }
+  [[nodiscard]] void* get() const noexcept { return p_; }
+
+ private:
+  void reset() noexcept {
+    if (p_ != nullptr) ::munmap(p_, n_);
+    p_ = nullptr;
+  }
+  void* p_ = nullptr;
+  std::size_t n_ = 0;
+};
+
 class ShmOutput final : public Output {
  public:
   ShmOutput(ShmOptions o, std::vector<std::string> names)
@@ -44,8 +76,9 @@ class ShmOutput final : public Output {
   std::string_view kind() const noexcept override { return "shm"; }
 
   Result<void> start() override {
-    if (seg_ != nullptr) return {};
     const std::string where = "shm output " + path_;
+    if (stopped_) return fail(ErrorKind::invalid, where + ": stopped; a stopped shm output does not start again");
+    if (seg_ != nullptr) return {};
     const int fd = ::shm_open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) return fail(ErrorKind::io, where + ": shm_open: " + std::strerror(errno));
     if (::ftruncate(fd, static_cast<off_t>(sizeof(osteon_shm_segment))) != 0) {
@@ -57,7 +90,8 @@ class ShmOutput final : public Output {
     const int e = errno;
     ::close(fd);
     if (p == MAP_FAILED) return fail(ErrorKind::io, where + ": mmap: " + std::strerror(e));
-    seg_ = static_cast<osteon_shm_segment*>(p);
+    map_ = Mapping(p, sizeof(osteon_shm_segment));
+    seg_ = static_cast<osteon_shm_segment*>(map_.get());
     // A segment left by an earlier run: invalidate it first, then rebuild.
     std::atomic_ref<std::uint32_t>(seg_->magic).store(0, std::memory_order_relaxed);
     std::atomic_ref<std::uint32_t>(seg_->sequence).store(0, std::memory_order_relaxed);
@@ -81,11 +115,13 @@ class ShmOutput final : public Output {
     return {};
   }
 
+  // Stops publishing and unlinks the name (readers keep their mapping). The writer's mapping
+  // stays until the output is destroyed (Mapping), so a publish() racing this call writes
+  // into mapped memory that no new reader can find, and is counted as dropped after it.
   void stop() noexcept override {
-    if (seg_ == nullptr) return;
+    if (seg_ == nullptr || stopped_) return;
+    stopped_ = true;
     started_.store(false, std::memory_order_release);
-    ::munmap(seg_, sizeof(osteon_shm_segment));
-    seg_ = nullptr;
     if (options_.unlink_on_stop) ::shm_unlink(path_.c_str());
   }
 
@@ -144,7 +180,9 @@ class ShmOutput final : public Output {
   RateDecimator decimator_;
   std::string path_;
   std::uint32_t words_ = 0;
-  osteon_shm_segment* seg_ = nullptr;
+  Mapping map_;                        // declared before seg_: seg_ points into it
+  osteon_shm_segment* seg_ = nullptr;  // set once by start(), never reset
+  bool stopped_ = false;               // load-time threads only (start / stop)
   osteon_pose scratch_{};
   std::atomic<bool> started_{false};
   std::atomic<std::uint64_t> published_{0};

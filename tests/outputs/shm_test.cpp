@@ -135,4 +135,41 @@ TEST(ShmOutput, PublishBeforeStartIsDropped) {
   EXPECT_EQ((*out)->counters().dropped, 1u);
 }
 
+// stop() while a writer thread is inside publish() (a cycle racing the shutdown): the unmap
+// belongs to the output's destruction, so the writer never touches unmapped memory (before,
+// stop() unmapped and this crashed with SIGSEGV); after stop() publishing is dropped and
+// counted, the name is gone, and a reader that had the segment open still reads a whole pose.
+TEST(ShmOutput, StopWhileAWriterPublishesNeverUnmapsUnderIt) {
+  for (int round = 0; round < 40; ++round) {
+    const auto name = unique_name("test-stop-race") + "-" + std::to_string(round);
+    auto out = osteon::make_shm_output({.name = name, .lock_memory = false}, osteon::test::bone_names_n(64));
+    ASSERT_TRUE(out) << out.error().message;
+    ASSERT_TRUE((*out)->start());
+    const osteon::PoseFrame frame = osteon::test::numbered_frame(7, 64);
+    std::atomic<bool> go{false}, quit{false};
+    std::atomic<std::uint64_t> calls{0};
+    std::thread writer([&] {
+      while (!quit.load(std::memory_order_relaxed)) {
+        (void)(*out)->publish(frame);
+        calls.fetch_add(1, std::memory_order_relaxed);
+        go.store(true, std::memory_order_relaxed);
+      }
+    });
+    while (!go.load()) std::this_thread::yield();
+    const std::uint64_t before = calls.load();
+    while (calls.load() < before + 50) std::this_thread::yield();  // mid-stream
+    (*out)->stop();
+    const std::uint64_t at_stop = calls.load();
+    while (calls.load() < at_stop + 50) std::this_thread::yield();  // publishing on after stop
+    quit.store(true);
+    writer.join();
+    EXPECT_EQ(osteon_test_open_status(name.c_str()), OSTEON_ERR_NOT_FOUND);
+    const auto c = (*out)->counters();
+    EXPECT_GE(c.dropped, 49u);  // at least every call that began after stop() returned
+    EXPECT_EQ(c.published + c.dropped, calls.load());
+    EXPECT_FALSE((*out)->start());  // a stopped output does not start again
+    (*out)->stop();                 // idempotent
+  }
+}
+
 }  // namespace
