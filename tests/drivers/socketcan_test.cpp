@@ -204,4 +204,41 @@ TEST(CanSend, WritesClassicFramesAndRefusesOversizedOnes) {
   EXPECT_FALSE(p.t->send(f));
 }
 
+// The documented rule for the controller's error states (README, SocketCAN): error_warning and
+// error_passive follow the kernel's state-change error frames only (can_change_state() reports
+// decreases too: passive -> warning with the warning bits, back to error active with
+// CAN_ERR_CRTL_ACTIVE), and a restart; data frames arriving cleanly say nothing about the error
+// counters (an error-passive node receives normally), so they never end those states. Bus-off
+// and down end at the next data frame (a bus-off controller receives nothing).
+TEST(CanReceive, ErrorStatesFollowTheKernelsStateChangesNotTheTraffic) {
+  Pair p;
+  std::array<CanFrame, 8> out{};
+  p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, CAN_ERR_CRTL_TX_PASSIVE);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::error_passive);
+  for (int k = 0; k < 5; ++k) p.classic(0x100, 1, static_cast<std::uint8_t>(k));
+  EXPECT_EQ(p.t->receive(out), 5u);
+  EXPECT_EQ(p.t->state(), LinkState::error_passive);  // frames alone: still passive
+  // The decrease the kernel reports: passive -> warning.
+  p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, CAN_ERR_CRTL_TX_WARNING);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::error_warning);
+  // A controller problem that is no state change (an RX overflow) leaves it.
+  p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, CAN_ERR_CRTL_RX_OVERFLOW);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::error_warning);
+  // Warning -> active.
+  p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, 0x40 /* CAN_ERR_CRTL_ACTIVE */);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::up);
+  // Passive, then a restart (ip link set can0 type can restart): up, a reconnect.
+  p.classic(CAN_ERR_FLAG | CAN_ERR_CRTL, CAN_ERR_DLC, 0, CAN_ERR_CRTL_RX_PASSIVE);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::error_passive);
+  p.classic(CAN_ERR_FLAG | CAN_ERR_RESTARTED, CAN_ERR_DLC);
+  EXPECT_EQ(p.t->receive(out), 0u);
+  EXPECT_EQ(p.t->state(), LinkState::up);
+  EXPECT_EQ(p.t->counters().reconnects, 1u);
+}
+
 }  // namespace
