@@ -70,7 +70,7 @@ if(OSTEON_BUILD_TESTS)
     LIBS osteon::firmware_bridge osteon::hil_mocks LABELS unit)
   target_compile_definitions(osteon_firmware_bridge_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Its own executable: it replaces the global operator new / delete.
-  osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp
+  osteon_add_test(osteon_mannequin_tests SOURCES hil_mocks/mannequin_e2e_test.cpp hil_mocks/recording_replay_test.cpp
     LIBS osteon::bridge osteon::hil_mocks osteon::firmware_bridge osteon::rt_core osteon::anatomy
          nlohmann_json::nlohmann_json LABELS unit)
   target_compile_definitions(osteon_mannequin_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

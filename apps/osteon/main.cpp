@@ -7,10 +7,11 @@
 //   osteon frames --builtin [...]
 //   osteon generate -o DIR [--vertices N] [--format obj|ply|stl] [--jitter M] [--seed S]
 //   osteon export ANATOMY.json|--builtin [--recipe FILE] [--poses POSES.jsonl | --recording DIR --config CONFIG] -o OUT.glb
-//   osteon replay DIR CONFIG [--poses FILE] [--speed X | --as-fast-as-possible]
+//   osteon replay DIR CONFIG [--poses FILE] [--speed X | --as-fast-as-possible] [--strict]
 //   osteon bench [--seconds N] [--rate HZ] [--json] [--svg FILE]
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
-// Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error.
+// Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error;
+// osteon replay --strict: 3 when the recording has incomplete cycles (items lost while recording).
 #include <osteon/bridge/bridge.hpp>
 #include <osteon/bridge/bench.hpp>
 #include <osteon/bridge/outputs_sink.hpp>
@@ -323,7 +324,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   return 0;
 }
 
-int run_replay_cmd(const std::string& dir, const std::string& config, double speed, const RunArgs& a) {
+int run_replay_cmd(const std::string& dir, const std::string& config, double speed, const RunArgs& a, bool strict) {
   auto replay = osteon::Replay::open(dir);
   if (!replay) return report(replay.error());
   auto factory = osteon::replay_transports(**replay);
@@ -338,6 +339,11 @@ int run_replay_cmd(const std::string& dir, const std::string& config, double spe
   auto n = osteon::run_replay(*m, **replay, *state, sinks, {.speed = speed}, g_stop);
   (*sink)->stop();
   if (!n) return report(n.error());
+  const std::uint64_t incomplete = (*replay)->incomplete_cycles();
+  // Always said (even with -q): these cycles replay without the items the recorder lost.
+  if (incomplete > 0)
+    fmt::print(stderr, "osteon: {} of {} cycles incomplete (items lost while recording; they replay without them), the first at {} ns\n",
+               incomplete, *n, (*replay)->first_incomplete_wake_ns());
   if (!a.quiet) {
     fmt::print(stderr, "osteon: replayed {} cycles of {} through {}\n", *n, dir, config);
     for (const auto& o : (*sink)->outputs()) {
@@ -345,7 +351,7 @@ int run_replay_cmd(const std::string& dir, const std::string& config, double spe
       fmt::print(stderr, "osteon: output {}: {} published, {} sent, {} dropped\n", o->kind(), c.published, c.sent, c.dropped);
     }
   }
-  return 0;
+  return strict && incomplete > 0 ? 3 : 0;
 }
 
 }  // namespace
@@ -422,6 +428,8 @@ int main(int argc, char** argv) {
   auto* speed_opt = replay->add_option("--speed", replay_speed, "play at this multiple of the recorded speed")->check(CLI::PositiveNumber);
   replay->add_flag("--as-fast-as-possible", replay_afap, "do not pace the cycles")->excludes(speed_opt);
   replay->add_flag("-q,--quiet", ra.quiet, "no summary");
+  bool replay_strict = false;
+  replay->add_flag("--strict", replay_strict, "exit with status 3 if the recording has incomplete cycles (items lost while recording)");
   add_output_flags(replay);
   osteon::BenchOptions bo;
   bool bench_json = false;
@@ -491,7 +499,7 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra);
+    if (*replay) return run_replay_cmd(replay_dir, config, replay_afap ? 0.0 : replay_speed, ra, replay_strict);
     if (*check) {
       // Every error in one run; every override of an included rig listed.
       osteon::ConfigReport rep;

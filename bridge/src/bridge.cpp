@@ -55,9 +55,18 @@ void add_integrity(Json& j, const IntegrityCounters& c) {
   j["repeated"] = c.repeated;
   j["skipped"] = c.skipped;
   j["corrupted"] = c.corrupted;
+  j["reordered"] = c.reordered;
+  j["resyncs"] = c.resyncs;
 }
 
 // ---- sources ----
+
+// A link out of service receives nothing of its stream: when it comes back, the rolling
+// counters start anew (the outage's losses are the link's, not counted as skipped frames, and
+// the first frame after it is not taken for a reordered one).
+constexpr bool out_of_service(LinkState s) noexcept {
+  return s == LinkState::bus_off || s == LinkState::down || s == LinkState::closed;
+}
 
 // Receives CAN frames at the recordings' (candump's) microsecond resolution, and records them.
 std::size_t receive_can(CanTransport& t, std::span<CanFrame> frames, Recorder* rec, std::uint16_t index,
@@ -76,6 +85,9 @@ class CanSource final : public Source {
   std::size_t poll(std::span<Reading> out, std::int64_t now) noexcept override {
     std::size_t n = 0;
     const std::size_t k = receive_can(*t_, frames_, recorder_, index_, now);
+    const LinkState s = t_->state();
+    if (out_of_service(last_state_) && !out_of_service(s)) d_.reset_streams();
+    last_state_ = s;
     for (std::size_t i = 0; i < k; ++i) n += d_.decode(frames_[i], out.subspan(n));
     return n;
   }
@@ -102,6 +114,7 @@ class CanSource final : public Source {
   CanDecoder d_;
   std::string interface_;
   std::array<CanFrame, 64> frames_{};
+  LinkState last_state_ = LinkState::up;
 };
 
 class HidSource final : public Source {
@@ -113,6 +126,9 @@ class HidSource final : public Source {
     std::size_t n = 0;
     t_->advance(now);
     const std::size_t k = t_->receive(reports_);
+    const LinkState s = t_->state();
+    if (out_of_service(last_state_) && !out_of_service(s)) d_.reset_streams();
+    last_state_ = s;
     if (recorder_ != nullptr) recorder_->hid(index_, std::span<const HidReport>(reports_.data(), k));
     for (std::size_t i = 0; i < k; ++i) {
       const std::size_t got = d_.decode(reports_[i], out.subspan(n));
@@ -151,6 +167,7 @@ class HidSource final : public Source {
   HidDecoder d_;
   std::vector<std::uint16_t> remap_;
   std::array<HidReport, 32> reports_{};
+  LinkState last_state_ = LinkState::up;
 };
 
 class GpioSource final : public Source {
@@ -790,9 +807,42 @@ Result<void> reload_calibration(Mannequin& m) {
   auto applied = apply_calibration(*m.model, *cal, m.calibration_file.string());
   if (!applied) return std::unexpected(applied.error());
   auto next = std::make_unique<SkeletonModel>(std::move(*applied));
-  m.active.store(next.get(), std::memory_order_release);
-  m.retired.push_back(std::move(next));
+  std::lock_guard lock(*m.reload_mutex);
+  m.retired.reserve(m.retired.size() + 1);  // (no throw after the install)
+  const SkeletonModel* old = m.active.load(std::memory_order_seq_cst);
+  m.active.store(next.get(), std::memory_order_seq_cst);
+  // After the store: a cycle that sees the new epoch sees the new model.
+  const std::uint64_t e = m.model_epoch.fetch_add(1, std::memory_order_seq_cst);
+  for (auto& r : m.retired)
+    if (r.model.get() == old) r.replaced_in = e;
+  m.retired.push_back({std::move(next), 0});
+  std::erase_if(m.retired, [r = m.cycle_epoch.load(std::memory_order_seq_cst)](const Mannequin::InstalledModel& x) {
+    return x.replaced_in != 0 && (r == 0 || r > x.replaced_in);
+  });
   return {};
+}
+
+// The hand-over. A reload stores `active`, then advances the epoch from E to E + 1; a cycle
+// loads the epoch, announces it in cycle_epoch, then loads `active` (all sequentially
+// consistent). A model replaced in epoch E is freed when the reloader reads cycle_epoch as 0
+// (no cycle, or one that announced itself after that read, so it loads `active` after the
+// store: the new model) or as > E (that cycle loaded the epoch after the advance, so it loads
+// `active` after the store too). A cycle that announced E or less keeps it alive.
+const SkeletonModel& acquire_model(Mannequin& m) noexcept {
+  m.cycle_epoch.store(m.model_epoch.load(std::memory_order_seq_cst), std::memory_order_seq_cst);
+  return *m.active.load(std::memory_order_seq_cst);
+}
+void release_model(Mannequin& m) noexcept { m.cycle_epoch.store(0, std::memory_order_seq_cst); }
+
+std::size_t reclaim_models(Mannequin& m) {
+  std::lock_guard lock(*m.reload_mutex);
+  const std::uint64_t r = m.cycle_epoch.load(std::memory_order_seq_cst);
+  return std::erase_if(m.retired, [r](const Mannequin::InstalledModel& x) { return x.replaced_in != 0 && (r == 0 || r > x.replaced_in); });
+}
+
+std::size_t live_models(const Mannequin& m) {
+  std::lock_guard lock(*m.reload_mutex);
+  return (m.model ? 1 : 0) + m.retired.size();
 }
 
 Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& st, const std::filesystem::path& file) {
@@ -909,7 +959,7 @@ void fill_snapshot(const SkeletonModel& model, const PoseState& st, std::int64_t
 std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::int64_t wake,
                       std::span<PoseSink* const> sinks, Recorder* recorder, const LoopStats* stats,
                       std::int64_t latency_ns) noexcept {
-  const SkeletonModel& model = *m.active.load(std::memory_order_acquire);
+  const SkeletonModel& model = acquire_model(m);  // until release_model below
   CycleSnapshot& snap = *m.snapshot;
   const std::size_t nsrc = std::min(m.sources.size(), kMaxTransports);
   std::size_t n = 0;
@@ -918,7 +968,14 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
     if (i < nsrc) snap.transports[i].readings = static_cast<std::uint32_t>(got);
     n += got;
   }
-  if (recorder != nullptr) recorder->end_cycle(wake);
+  // The link states this cycle saw, read once: recorded and published alike (a replay's
+  // transports report them back).
+  std::array<LinkState, kMaxTransports> states{};
+  for (std::size_t i = 0; i < nsrc; ++i) states[i] = m.sources[i]->state();
+  if (recorder != nullptr) {
+    recorder->links(std::span<const LinkState>(states.data(), nsrc), wake);
+    recorder->end_cycle(wake);
+  }
   const StepStatus status = step(model, st, std::span<const Reading>(buf.data(), n), wake);
   // The snapshot: filled once, handed to every sink and every reader (lock-free, never waits).
   ++snap.seq;
@@ -926,7 +983,7 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
   fill_snapshot(model, st, wake, snap);
   snap.transport_count = static_cast<std::uint32_t>(nsrc);
   for (std::size_t i = 0; i < nsrc; ++i) {
-    snap.transports[i].state = m.sources[i]->state();
+    snap.transports[i].state = states[i];
     snap.transports[i].link = m.sources[i]->counters();
   }
   if (stats != nullptr) {
@@ -948,6 +1005,7 @@ std::size_t run_cycle(Mannequin& m, PoseState& st, std::span<Reading> buf, std::
     r->back() = snap;
     r->publish();
   }
+  release_model(m);
   return n;
 }
 
@@ -956,7 +1014,8 @@ std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<con
          {"overruns", stats.overruns.load()},
          {"readings", stats.readings.load()},
          {"stale_channels", stats.stale_channels.load()},
-         {"faulted_channels", stats.faulted_channels.load()}};
+         {"faulted_channels", stats.faulted_channels.load()},
+         {"backward_readings", stats.backward_readings.load()}};
   Json sources = Json::array();
   for (const auto& src : m.sources) {
     // A source's stats_json() is its own JSON text (an embedder's Source may write it): taken in
@@ -1045,6 +1104,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
     stats.readings.fetch_add(n, std::memory_order_relaxed);
     stats.stale_channels.store(st.counters.stale_channels, std::memory_order_relaxed);
     stats.faulted_channels.store(st.counters.faulted_channels, std::memory_order_relaxed);
+    stats.backward_readings.store(st.counters.backward_readings, std::memory_order_relaxed);
     if (x.log != nullptr) {
       for (std::size_t i = 0; i < nsrc; ++i) {
         const LinkState s = m.sources[i]->state();

@@ -230,33 +230,71 @@ Result<GpioLogLine> parse_gpio_line(std::string_view line, std::string_view wher
   return out;
 }
 
-Result<CycleLine> parse_cycle_line(std::string_view line, std::size_t transports, std::string_view where) {
+Result<CycleLine> parse_cycle_line(std::string_view line, std::size_t transports, std::string_view where, unsigned version) {
   CycleLine c;
-  std::vector<std::string_view> f(transports + 2);
+  const bool v1 = version < 2;
+  std::vector<std::string_view> f(transports + (v1 ? 2 : 3));
   if (split(line, f) != f.size())
-    return fail(ErrorKind::parse, fmt::format("{}: expected \"WAKE_NS\", one count per transport ({}) and LOST", where, transports));
+    return fail(ErrorKind::parse, fmt::format("{}: expected \"WAKE_NS\", one count per transport ({}), LOST{}", where, transports,
+                                              v1 ? "" : " and MERGED"));
   if (!parse_int(f[0], c.wake_ns)) return fail(ErrorKind::parse, fmt::format("{}: bad wake time", where));
   c.counts.resize(transports);
   for (std::size_t i = 0; i < transports; ++i)
     if (!parse_int(f[i + 1], c.counts[i]) || c.counts[i] > 4096)
       return fail(ErrorKind::parse, fmt::format("{}: bad count for transport {}", where, i));
-  if (!parse_int(f.back(), c.lost)) return fail(ErrorKind::parse, fmt::format("{}: bad lost count", where));
+  if (!parse_int(f[transports + 1], c.lost)) return fail(ErrorKind::parse, fmt::format("{}: bad lost count", where));
+  if (!v1 && !parse_int(f.back(), c.merged)) return fail(ErrorKind::parse, fmt::format("{}: bad merged count", where));
   return c;
+}
+
+namespace {
+constexpr std::array<std::pair<LinkState, std::string_view>, 6> kLinkNames = {{{LinkState::up, "up"},
+                                                                              {LinkState::error_warning, "error_warning"},
+                                                                              {LinkState::error_passive, "error_passive"},
+                                                                              {LinkState::bus_off, "bus_off"},
+                                                                              {LinkState::down, "down"},
+                                                                              {LinkState::closed, "closed"}}};
+std::string_view link_name(LinkState s) noexcept {
+  for (const auto& [k, n] : kLinkNames)
+    if (k == s) return n;
+  return "up";
+}
+}  // namespace
+
+Result<LinkLine> parse_link_line(std::string_view line, std::string_view where) {
+  auto bad = [&](std::string_view what) {
+    return fail(ErrorKind::parse, fmt::format("{}: {} (expected \"WAKE_NS TRANSPORT STATE\", STATE one of up, error_warning, "
+                                              "error_passive, bus_off, down, closed)", where, what));
+  };
+  std::array<std::string_view, 3> f;
+  if (split(line, f) != 3) return bad("not three fields");
+  LinkLine out;
+  if (!parse_int(f[0], out.wake_ns)) return bad("bad wake time");
+  if (!parse_int(f[1], out.transport) || out.transport >= 64) return bad("bad transport index (0..63)");
+  for (const auto& [k, n] : kLinkNames)
+    if (f[2] == n) {
+      out.state = k;
+      return out;
+    }
+  return bad("unknown link state");
 }
 
 // ---- recorder ----
 
 struct Recorder::Item {
-  enum Kind : std::uint8_t { can_frames, hid_reports, gpio_edges, cycle };  // (not can, hid, gpio: Recorder's functions)
+  enum Kind : std::uint8_t { can_frames, hid_reports, gpio_edges, cycle, link_state };  // (not can, hid, gpio: Recorder's functions)
   Kind kind = cycle;
   std::uint16_t transport = 0;
   std::uint32_t lost = 0;
+  std::uint32_t merged = 0;
   std::int64_t wake_ns = 0;
   alignas(8) unsigned char payload[std::max({sizeof(CanFrame), sizeof(HidReport), sizeof(GpioEdge)})] = {};
 };
 
 Recorder::Recorder(RecorderOptions o, std::vector<RecordedTransport> t)
-    : options_(std::move(o)), transports_(std::move(t)), ring_(std::make_unique<SpscRing<Item>>(options_.ring_items)) {}
+    : options_(std::move(o)), transports_(std::move(t)), ring_(std::make_unique<SpscRing<Item>>(options_.ring_items)) {
+  last_link_.fill(0xFF);
+}
 
 Result<std::unique_ptr<Recorder>> Recorder::start(const RecorderOptions& options, std::vector<RecordedTransport> transports) {
   std::error_code ec;
@@ -271,15 +309,16 @@ Result<std::unique_ptr<Recorder>> Recorder::start(const RecorderOptions& options
     return {};
   };
   for (auto [name, f] : {std::pair{"can.log", &r->can_}, std::pair{"hid.log", &r->hid_}, std::pair{"gpio.log", &r->gpio_},
-                         std::pair{"cycles.log", &r->cycles_f_}})
+                         std::pair{"cycles.log", &r->cycles_f_}, std::pair{"links.log", &r->links_}})
     if (auto ok = open(name, *f); !ok) return std::unexpected(ok.error());
   r->started_wall_ns_ = clock_ns(CLOCK_REALTIME);
   r->started_mono_ns_ = clock_ns(CLOCK_MONOTONIC);
   {
     const auto p = options.dir / "meta.toml";
     std::ofstream m(p);
-    m << fmt::format("format = \"{}\"\nconfig = {}\nrate_hz = {}\nstarted_wall_ns = {}\nstarted_monotonic_ns = {}\n", kRecordingFormat,
-                     toml_quoted(options.config), options.rate_hz, r->started_wall_ns_, r->started_mono_ns_);
+    m << fmt::format("format = \"{}\"\nversion = {}\nconfig = {}\nrate_hz = {}\nstarted_wall_ns = {}\nstarted_monotonic_ns = {}\n",
+                     kRecordingFormat, kRecordingVersion, toml_quoted(options.config), options.rate_hz, r->started_wall_ns_,
+                     r->started_mono_ns_);
     for (const auto& t : r->transports_)
       m << fmt::format("\n[[transports]]\nkind = \"{}\"\nname = {}\n", to_string(t.kind), toml_quoted(t.name));
     if (!m) return fail(ErrorKind::io, fmt::format("{}: cannot write", p.string()));
@@ -312,14 +351,34 @@ void Recorder::push_all(std::uint8_t kind, std::uint16_t transport, std::span<co
 void Recorder::can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept { push_all(Item::can_frames, transport, frames); }
 void Recorder::hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept { push_all(Item::hid_reports, transport, reports); }
 void Recorder::gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept { push_all(Item::gpio_edges, transport, edges); }
+void Recorder::links(std::span<const LinkState> states, std::int64_t wake_ns) noexcept {
+  Item it;
+  it.kind = Item::link_state;
+  it.wake_ns = wake_ns;
+  for (std::size_t t = 0; t < states.size() && t < last_link_.size(); ++t) {
+    const auto s = static_cast<std::uint8_t>(states[t]);
+    if (s == last_link_[t]) continue;
+    it.transport = static_cast<std::uint16_t>(t);
+    it.payload[0] = s;
+    // A lost change is retried next cycle (and this cycle is marked incomplete).
+    if (push(it)) last_link_[t] = s;
+  }
+}
+
 void Recorder::end_cycle(std::int64_t wake_ns) noexcept {
   Item it;
   it.kind = Item::cycle;
   it.wake_ns = wake_ns;
   it.lost = lost_in_cycle_;
-  // A lost end marker would merge two cycles: keep trying is not allowed here, so the next
-  // marker carries the count and the writer drops the cycle's items (counted as lost).
-  if (push(it)) lost_in_cycle_ = 0;
+  it.merged = merged_;
+  // A lost end marker merges this cycle's items into the next line, which says so (MERGED):
+  // the marker is not an item, so it does not count as lost.
+  if (ring_->push(it)) {
+    lost_in_cycle_ = 0;
+    merged_ = 0;
+  } else {
+    ++merged_;
+  }
 }
 
 void Recorder::writer_loop() {
@@ -328,7 +387,7 @@ void Recorder::writer_loop() {
   std::uint64_t bytes = 0;
   std::int64_t last_flush = clock_ns(CLOCK_MONOTONIC);
   auto flush = [&] {
-    for (std::FILE* f : {can_, hid_, gpio_, cycles_f_}) std::fflush(f);
+    for (std::FILE* f : {can_, hid_, gpio_, cycles_f_, links_}) std::fflush(f);
   };
   for (;;) {
     const bool stopping = stop_.load(std::memory_order_acquire);
@@ -349,9 +408,20 @@ void Recorder::writer_loop() {
           }
           o.put(' ');
           o.dec(it->lost);
+          o.put(' ');
+          o.dec(it->merged);
           n = std::min(o.n, line.size());
           f = cycles_f_;
           cycles_.fetch_add(1, std::memory_order_relaxed);
+        } else if (it->kind == Item::link_state) {
+          Out o{line};
+          o.dec(static_cast<std::uint64_t>(std::max<std::int64_t>(it->wake_ns, 0)));
+          o.put(' ');
+          o.dec(t);
+          o.put(' ');
+          o.str(link_name(static_cast<LinkState>(it->payload[0])));
+          n = std::min(o.n, line.size());
+          f = links_;
         } else if (t < transports_.size()) {
           Out o{line};
           if (it->kind == Item::can_frames) {
@@ -410,7 +480,7 @@ void Recorder::stop() {
   if (!writer_.joinable()) return;
   stop_.store(true, std::memory_order_release);
   writer_.join();
-  for (std::FILE** f : {&can_, &hid_, &gpio_, &cycles_f_}) {
+  for (std::FILE** f : {&can_, &hid_, &gpio_, &cycles_f_, &links_}) {
     if (*f != nullptr) std::fclose(*f);
     *f = nullptr;
   }
@@ -457,8 +527,18 @@ Result<std::unique_ptr<Replay>> Replay::open(const std::filesystem::path& dir) {
   } catch (const toml::parse_error& e) {
     return fail(ErrorKind::parse, fmt::format("{}:{}: {}", meta_path.string(), e.source().begin.line, e.description()));
   }
-  if (meta["format"].value<std::string>() != std::string(kRecordingFormat))
-    return fail(ErrorKind::invalid, fmt::format("{}: key 'format': must be \"{}\"", meta_path.string(), kRecordingFormat));
+  const auto format = meta["format"].value<std::string>();
+  if (format == std::string(kRecordingFormatV1)) {
+    r->meta_.version = 1;
+  } else if (format == std::string(kRecordingFormat)) {
+    r->meta_.version = static_cast<unsigned>(meta["version"].value_or(std::int64_t{0}));
+    if (r->meta_.version != kRecordingVersion)
+      return fail(ErrorKind::invalid, fmt::format("{}: key 'version': must be {} (format \"{}\")", meta_path.string(), kRecordingVersion,
+                                                  kRecordingFormat));
+  } else {
+    return fail(ErrorKind::invalid, fmt::format("{}: key 'format': must be \"{}\" (or \"{}\", an older recording)", meta_path.string(),
+                                                kRecordingFormat, kRecordingFormatV1));
+  }
   r->meta_.config = meta["config"].value_or(std::string());
   r->meta_.rate_hz = meta["rate_hz"].value_or(1000.0);
   r->meta_.started_wall_ns = meta["started_wall_ns"].value_or(std::int64_t{0});
@@ -486,7 +566,10 @@ Result<std::unique_ptr<Replay>> Replay::open(const std::filesystem::path& dir) {
   for (auto [name, lr] : {std::pair{"cycles.log", &r->cycles_r_}, std::pair{"can.log", &r->can_r_}, std::pair{"hid.log", &r->hid_r_},
                           std::pair{"gpio.log", &r->gpio_r_}})
     if (auto ok = open(name, *lr); !ok) return std::unexpected(ok.error());
+  if (r->meta_.version >= 2)
+    if (auto ok = open("links.log", r->links_r_); !ok) return std::unexpected(ok.error());
   const std::size_t n = r->meta_.transports.size();
+  r->links_.assign(n, LinkState::up);
   r->can_.resize(n);
   r->hid_.resize(n);
   r->gpio_.resize(n);
@@ -497,9 +580,23 @@ Result<std::unique_ptr<Replay>> Replay::open(const std::filesystem::path& dir) {
 Result<bool> Replay::next_cycle() {
   if (!cycles_r_->next()) return false;
   const std::size_t n = meta_.transports.size();
-  auto c = parse_cycle_line(cycles_r_->line, n, cycles_r_->where());
+  auto c = parse_cycle_line(cycles_r_->line, n, cycles_r_->where(), meta_.version);
   if (!c) return std::unexpected(c.error());
   cycle_ = std::move(*c);
+  // The link states this cycle saw: every link line up to its wake time.
+  while (links_r_) {
+    if (!next_link_) {
+      if (!links_r_->next()) break;
+      auto l = parse_link_line(links_r_->line, links_r_->where());
+      if (!l) return std::unexpected(l.error());
+      if (l->transport >= n)
+        return fail(ErrorKind::invalid, fmt::format("{}: transport {}, but the recording has {}", links_r_->where(), l->transport, n));
+      next_link_ = *l;
+    }
+    if (next_link_->wake_ns > cycle_.wake_ns) break;
+    links_[next_link_->transport] = next_link_->state;
+    next_link_.reset();
+  }
   for (std::size_t t = 0; t < n; ++t) {
     can_[t].clear();
     hid_[t].clear();
@@ -540,6 +637,10 @@ Result<bool> Replay::next_cycle() {
     }
   }
   ++cycles_read_;
+  if (!cycle_.complete()) {
+    if (incomplete_ == 0) first_incomplete_wake_ = cycle_.wake_ns;
+    ++incomplete_;
+  }
   return true;
 }
 
@@ -559,7 +660,7 @@ struct ReplayCan final : CanTransport {
   ReplayCan(Replay& r, std::size_t t) : r_(r), t_(t) {}
   std::size_t receive(std::span<CanFrame> out) noexcept override { return hand_out(r_.can(t_), r_.taken_[t_], out); }
   bool send(const CanFrame&) noexcept override { return true; }  // a replay talks to nobody
-  [[nodiscard]] LinkState state() const noexcept override { return LinkState::up; }
+  [[nodiscard]] LinkState state() const noexcept override { return r_.link_state(t_); }
   [[nodiscard]] LinkCounters counters() const noexcept override { return {}; }
   Replay& r_;
   std::size_t t_;
@@ -567,7 +668,7 @@ struct ReplayCan final : CanTransport {
 struct ReplayHid final : HidTransport {
   ReplayHid(Replay& r, std::size_t t) : r_(r), t_(t) {}
   std::size_t receive(std::span<HidReport> out) noexcept override { return hand_out(r_.hid(t_), r_.taken_[t_], out); }
-  [[nodiscard]] LinkState state() const noexcept override { return LinkState::up; }
+  [[nodiscard]] LinkState state() const noexcept override { return r_.link_state(t_); }
   [[nodiscard]] LinkCounters counters() const noexcept override { return {}; }
   Replay& r_;
   std::size_t t_;
@@ -575,7 +676,7 @@ struct ReplayHid final : HidTransport {
 struct ReplayGpio final : GpioTransport {
   ReplayGpio(Replay& r, std::size_t t) : r_(r), t_(t) {}
   std::size_t receive(std::span<GpioEdge> out) noexcept override { return hand_out(r_.gpio(t_), r_.taken_[t_], out); }
-  [[nodiscard]] LinkState state() const noexcept override { return LinkState::up; }
+  [[nodiscard]] LinkState state() const noexcept override { return r_.link_state(t_); }
   [[nodiscard]] LinkCounters counters() const noexcept override { return {}; }
   Replay& r_;
   std::size_t t_;

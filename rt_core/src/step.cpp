@@ -168,6 +168,10 @@ StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Readi
       continue;
     }
     ChannelState& cs = st.channels[r.channel];
+    if (cs.seen && r.t_ns < cs.last_ns) {  // older than what the channel has: never moves it back
+      ++cnt.backward_readings;
+      continue;
+    }
     if ((r.flags & kReadingFault) != 0) {
       cs.faulted = true;
       continue;

@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <malloc.h>
+
 #include <atomic>
 #include <cmath>
 #include <fstream>
@@ -179,7 +181,7 @@ TEST(PipelineStats, ATransportNameWithAQuoteAndABackslashParsesBack) {
   const auto ordered = nlohmann::ordered_json::parse(json);
   for (auto it = ordered.begin(); it != ordered.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"cycles", "overruns", "readings", "stale_channels", "faulted_channels",
-                                            "sources", "link_events"}));
+                                            "backward_readings", "sources", "link_events"}));
 }
 
 // An embedder's Source: its describe() and stats_json() are its own text.
@@ -216,6 +218,58 @@ TEST(PipelineStats, AnEmbeddersSourceIsEscapedAndItsStatsTakenAsData) {
   EXPECT_EQ(j["link_events"][0].at("t_ns").get<int>(), 123);
   EXPECT_EQ(j["link_events"][0].at("source").get<int>(), 1);
   EXPECT_EQ(j["link_events"][0].at("state").get<std::string>(), "down");
+}
+
+// Every SIGHUP installs a recalibrated copy of the model. The replaced copies are freed by the
+// reloading thread once no cycle can use them, while the pipeline's own loop thread keeps
+// stepping (TSan runs this: name Pipeline*), so memory stays flat over 1,000 reloads: the live
+// model count and the C heap's bytes in use (mallinfo2) do not grow with the reloads.
+TEST(PipelineReload, ReplacedModelsAreFreedSoMemoryStaysFlatOver1000Reloads) {
+  osteon::test::TempDir dir;
+  std::string text(osteon::demo_config_text());
+  text.replace(text.find("[[transports]]"), 0, "[calibration]\nfile = \"cal.toml\"\n\n");
+  const auto cal = dir.path() / "cal.toml";
+  ASSERT_TRUE(save_calibration({{{"knee_l", 2048.0}}}, cal));
+  osteon::MockMannequinTransports t;
+  auto p = Pipeline::parse(text, "demo.toml", dir.path(), &t);
+  ASSERT_TRUE(p) << p.error().message;
+  Mannequin& m = (*p)->mannequin();
+  const std::size_t knee = *(*p)->model().channel_index("knee_l");
+  LoopOptions lo;
+  lo.rate_hz = 4000.0;
+  lo.priority = 0;
+  lo.lock_memory = false;
+  ASSERT_TRUE((*p)->start(lo));
+  std::size_t most = 0;
+  std::size_t heap_at_100 = 0, heap_at_1000 = 0;
+  for (int k = 1; k <= 1000; ++k) {
+    if (k % 100 == 0) {
+      ASSERT_TRUE(save_calibration({{{"knee_l", 2048.0 + k}}}, cal));
+    }
+    ASSERT_TRUE((*p)->reload_calibration());
+    most = std::max(most, live_models(m));
+    // Two cycles later every cycle that may run started after this reload (one loop thread).
+    const std::uint64_t c0 = (*p)->stats().cycles.load();
+    for (int i = 0; i < 20000 && (*p)->stats().cycles.load() < c0 + 2; ++i) std::this_thread::sleep_for(std::chrono::microseconds(100));
+    ASSERT_GE((*p)->stats().cycles.load(), c0 + 2) << "the loop stalled";
+    if (k == 100) heap_at_100 = mallinfo2().uordblks;
+    if (k == 1000) heap_at_1000 = mallinfo2().uordblks;
+  }
+  // The loop steps with the newest zero.
+  EXPECT_EQ((*p)->model().channels[knee].zero_offset, 3048.0);
+  const std::uint64_t before = (*p)->stats().cycles.load();
+  for (int i = 0; i < 2000 && (*p)->stats().cycles.load() < before + 20; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_GE((*p)->stats().cycles.load(), before + 20);
+  (*p)->stop();
+  reclaim_models(m);
+  EXPECT_EQ(live_models(m), 2u);  // the loaded model and the active copy
+  // While the loop ran: the loaded model, the active copy, and the copy just replaced (a cycle
+  // that started before the reload may still use it); every older one was freed.
+  EXPECT_LE(most, 3u);
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)  // (their allocators are not glibc's)
+  // 900 leaked copies would be 900 * sizeof(SkeletonModel) and more.
+  EXPECT_LT(heap_at_1000, heap_at_100 + sizeof(SkeletonModel)) << heap_at_100 << " -> " << heap_at_1000;
+#endif
 }
 
 }  // namespace

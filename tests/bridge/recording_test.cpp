@@ -12,10 +12,19 @@
 #include <array>
 #include <cstring>
 #include <fstream>
+#include <sstream>
+#include <thread>
 
 namespace {
 using namespace osteon;
 using osteon::test::TempDir;
+
+std::string read_back(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 std::string line_of(const CanFrame& f, std::string_view iface) {
   std::array<char, 256> buf{};
@@ -276,6 +285,83 @@ TEST(Recording, ReplayRefusesAConfigWhoseTransportsDiffer) {
   auto m = parse_mannequin(osteon::demo_config_text(), "demo.toml", dir.path(), true, factory.get());
   ASSERT_FALSE(m);
   EXPECT_NE(m.error().message.find("transports[0]"), std::string::npos) << m.error().message;
+}
+
+TEST(RecordingFormat, CycleLinesOfBothVersionsAndLinkLines) {
+  auto v2 = parse_cycle_line("100 1 2 0 3", 2, "c:1");
+  ASSERT_TRUE(v2) << v2.error().message;
+  EXPECT_EQ(v2->merged, 3u);
+  EXPECT_FALSE(v2->complete());
+  EXPECT_FALSE(parse_cycle_line("100 1 2 0", 2, "c:1"));  // version 2 has MERGED
+  auto v1 = parse_cycle_line("100 1 2 0", 2, "c:1", 1);
+  ASSERT_TRUE(v1);
+  EXPECT_TRUE(v1->complete());
+  EXPECT_FALSE(parse_cycle_line("100 1 2 0 0", 2, "c:1", 1));
+  auto l = parse_link_line("1000500000 2 error_passive", "l:1");
+  ASSERT_TRUE(l) << l.error().message;
+  EXPECT_EQ(l->wake_ns, 1'000'500'000);
+  EXPECT_EQ(l->transport, 2);
+  EXPECT_EQ(l->state, LinkState::error_passive);
+  for (const char* bad : {"1 0 sideways", "1 64 up", "x 0 up", "1 0", "1 0 up extra"}) {
+    auto r = parse_link_line(bad, "rec/links.log:4");
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().message.find("rec/links.log:4"), std::string::npos);
+  }
+}
+
+// Items the ring had no room for mark their cycle incomplete (LOST), a lost end-of-cycle marker
+// the next line (MERGED: its items were read in the earlier cycle); the replay counts both. A
+// ring of 2 items and 200 frames at once: the writer thread cannot keep up.
+TEST(Recording, CyclesWithLostItemsAreMarkedAndTheReplayReportsThem) {
+  bool saw_merged = false;
+  for (int attempt = 0; attempt < 20 && !saw_merged; ++attempt) {
+    TempDir dir;
+    RecorderOptions ro;
+    ro.dir = dir.path() / "rec";
+    ro.ring_items = 2;
+    auto rec = Recorder::start(ro, {{StreamKind::can, "vcan0"}});
+    ASSERT_TRUE(rec) << rec.error().message;
+    std::vector<CanFrame> frames(200);
+    for (std::size_t i = 0; i < frames.size(); ++i) frames[i].t_ns = 1'000'000'000 + static_cast<std::int64_t>(i) * 1000;
+    (*rec)->can(0, frames);
+    (*rec)->end_cycle(1'000'500'000);  // the ring is likely full: its marker too may be lost
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the writer drains
+    (*rec)->end_cycle(1'001'500'000);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    (*rec)->can(0, std::span(frames).first(1));
+    (*rec)->end_cycle(1'002'500'000);  // complete
+    (*rec)->stop();
+    const auto c = (*rec)->counters();
+    ASSERT_GT(c.lost, 0u);
+    EXPECT_EQ(c.items + c.lost, 201u);
+    auto rp = Replay::open(ro.dir);
+    ASSERT_TRUE(rp) << rp.error().message;
+    std::uint64_t lost = 0, incomplete = 0, items = 0;
+    std::vector<bool> complete;
+    while (true) {
+      auto more = (*rp)->next_cycle();
+      ASSERT_TRUE(more) << more.error().message;
+      if (!*more) break;
+      lost += (*rp)->lost_in_cycle();
+      items += (*rp)->can(0).size();
+      complete.push_back((*rp)->cycle_complete());
+      if (!(*rp)->cycle_complete()) ++incomplete;
+    }
+    EXPECT_EQ(lost, c.lost);
+    EXPECT_EQ(items, c.items);
+    EXPECT_EQ((*rp)->incomplete_cycles(), incomplete);
+    ASSERT_GE(complete.size(), 2u);
+    EXPECT_FALSE(complete.front());
+    EXPECT_TRUE(complete.back());
+    EXPECT_EQ((*rp)->first_incomplete_wake_ns(), complete.size() == 3 ? 1'000'500'000 : 1'001'500'000);
+    // A lost marker: the first cycle's items are in the second line, which says so.
+    saw_merged = complete.size() == 2;
+    if (saw_merged) {
+      const std::string cycles = read_back(ro.dir / "cycles.log");
+      EXPECT_NE(cycles.find("1001500000 " + std::to_string(c.items - 1) + " " + std::to_string(c.lost) + " 1\n"), std::string::npos) << cycles;
+    }
+  }
+  EXPECT_TRUE(saw_merged) << "no attempt lost an end-of-cycle marker";
 }
 
 }  // namespace

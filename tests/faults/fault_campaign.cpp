@@ -295,14 +295,14 @@ CampaignResult run_campaign(const CampaignOptions& o) {
       j.start_ms = rng.range(200, std::min(400, latest_end - 100));
       j.end_ms = std::min(latest_end, j.start_ms + rng.range(5, 100));
       switch (f) {
-        case Fault::can_drop: j.amount = rng.range(1, 100); break;  // < 16 per message stream
+        case Fault::can_drop: j.amount = rng.range(1, 48); break;  // <= 6 per message stream: a forward step <= 7
         case Fault::can_corrupt: j.amount = rng.range(1, 40); j.value = rng.range(0, 63); break;
         case Fault::can_duplicate: j.amount = rng.range(1, 40); break;
         case Fault::can_delay: j.value = rng.range(1, 300); break;  // 0.1 ms units: up to 30 ms
         case Fault::status_bits: j.channel = static_cast<std::size_t>(rng.range(0, 20)); j.value = rng.range(1, 3); break;
         case Fault::sensor_freeze: j.channel = static_cast<std::size_t>(rng.range(0, 20)); break;
         case Fault::hid_corrupt: j.amount = rng.range(1, 40); j.value = rng.range(0, 8 * 59 - 1); break;
-        case Fault::hid_drop: j.amount = rng.range(1, 14); break;  // one stream: a gap under 16
+        case Fault::hid_drop: j.amount = rng.range(1, 6); break;  // one stream: a forward step <= 7
         case Fault::quad_glitch: j.amount = rng.range(1, 5); j.value = rng.range(0, 1); break;
         case Fault::quad_illegal: j.amount = rng.range(1, 3); break;
         default: break;

@@ -125,4 +125,44 @@ TEST(CanReference, EncodersHandlePartialGroupsAndSmallOutputs) {
   EXPECT_EQ(out[1].value, 0.0);   // joints 5..7 absent: sent as 0
 }
 
+// Reordered frames: a counter step of 1..7 (within half the 4-bit range) is forward, anything
+// else an older frame delivered late: dropped, counted as reordered, the stream's state kept;
+// three frames outside the window in sequence with each other resync the stream.
+TEST(CanReference, ReorderedFramesAreCountedAndNeverUsed) {
+  const std::array<std::uint16_t, 4> counts = {100, 200, 300, 400};
+  CanDecoder d = reference_decoder(4, false);
+  std::array<Reading, 4> out{};
+  const auto send = [&](std::uint8_t counter) { return d.decode(encode_reference_can_group(0, counts, {}, counter), out); };
+  EXPECT_EQ(send(5), 4u);
+  EXPECT_EQ(send(6), 4u);
+  EXPECT_EQ(send(8), 4u);   // 7 lost (so far): skipped 1
+  EXPECT_EQ(send(7), 0u);   // ...then it arrives late: an older frame, not used
+  EXPECT_EQ(send(6), 0u);   // an even older one
+  EXPECT_EQ(send(9), 4u);   // the stream goes on from 8: no skip
+  EXPECT_EQ(send(0), 4u);   // 9 + 7 (mod 16): the largest forward step, 6 skipped
+  EXPECT_EQ(send(8), 0u);   // 0 + 8: half the range is not forward
+  EXPECT_EQ(send(1), 4u);
+  // 8 frames lost: 10 is outside the window; three such frames in sequence resync the stream.
+  EXPECT_EQ(send(10), 0u);
+  EXPECT_EQ(send(11), 0u);
+  EXPECT_EQ(send(12), 4u);  // the new start
+  EXPECT_EQ(send(13), 4u);
+  const auto& c = d.counters().integrity;
+  EXPECT_EQ(c.accepted, 8u);
+  EXPECT_EQ(c.reordered, 5u);
+  EXPECT_EQ(c.resyncs, 1u);
+  EXPECT_EQ(c.skipped, 7u);
+  EXPECT_EQ(c.repeated, 0u);
+  EXPECT_EQ(d.counters().decoded, 8u);
+  // The same rule on its own (HID streams use it too).
+  RollingCounter rc;
+  IntegrityCounters ic;
+  EXPECT_EQ(rc.check(3, true, ic), FrameVerdict::accepted);
+  EXPECT_EQ(rc.check(2, true, ic), FrameVerdict::reordered);
+  EXPECT_EQ(rc.last(), 3u);
+  EXPECT_EQ(rc.check(3, true, ic), FrameVerdict::repeated);
+  EXPECT_EQ(rc.check(10, true, ic), FrameVerdict::accepted);
+  EXPECT_EQ(ic.reordered, 1u);
+}
+
 }  // namespace

@@ -121,14 +121,23 @@ INSTANTIATE_TEST_SUITE_P(Can, MannequinEndToEnd, ::testing::Values(Transport::ca
 TEST(MannequinFaultsCan, DroppedFramesAreCountedAndGoStaleOnlyPastTheTimeout) {
   SimulatedPipeline b(Layout::can);
   run(b, 1, 400);
-  b.bus().link().drop_next(8 * 10);  // 10 cycles lost: each message's rolling counter sees the gap
-  run(b, 400, 500);
-  EXPECT_EQ(u(b.can_stats(), "skipped"), 8u * 10u);
-  b.bus().link().drop_next(8 * 30);  // 30 ms lost: under the 50 ms timeout. (A 4-bit counter
-  run(b, 500, 530);                // counts such a gap modulo 16.)
+  b.bus().link().drop_next(8 * 5);  // 5 cycles lost: each message's rolling counter sees the gap
+  run(b, 400, 450);
+  EXPECT_EQ(u(b.can_stats(), "skipped"), 8u * 5u);
+  // 10 lost: a step of 11 is outside the forward window (1..7, integrity.hpp), so the first
+  // two frames after the gap count as reordered, and the third in sequence resyncs the stream.
+  b.bus().link().drop_next(8 * 10);
+  run(b, 450, 500);
+  EXPECT_EQ(u(b.can_stats(), "skipped"), 8u * 5u);
+  EXPECT_EQ(u(b.can_stats(), "reordered"), 8u * 2u);
+  EXPECT_EQ(u(b.can_stats(), "resyncs"), 8u);
+  b.bus().link().drop_next(8 * 30);  // 30 ms lost: under the 50 ms timeout. (31 = 15 mod 16:
+  run(b, 500, 530);                // reordered, then 0 a repeat, then 1 forward.)
   EXPECT_EQ(b.state().counters.stale_channels, 0u);
   run(b, 530, 600);
-  EXPECT_EQ(u(b.can_stats(), "skipped"), 8u * 10u + 8u * (30u % 16u));
+  EXPECT_EQ(u(b.can_stats(), "reordered"), 8u * 2u + 8u);
+  EXPECT_EQ(u(b.can_stats(), "repeated"), 8u);
+  EXPECT_EQ(u(b.can_stats(), "skipped"), 8u * 5u);
   b.bus().link().drop_next(8 * 80);  // 80 ms lost: stale, policies apply
   run(b, 600, 660);
   EXPECT_EQ(b.state().counters.stale_channels, b.model().channel_count);

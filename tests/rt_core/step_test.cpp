@@ -455,4 +455,37 @@ TEST(Step, UnknownChannelsAreCountedAndIgnored) {
   expect_pose_is_rest(*m, st, 1e-12);
 }
 
+// A reading older than the channel's last one (a reordered frame that slipped through, a
+// transport whose timestamps are the sender's): dropped and counted, the channel's time and
+// value never move back.
+TEST(Step, ReadingsOlderThanTheChannelsLastAreCountedAndNeverMoveItBack) {
+  auto m = builtin_model();
+  osteon::PoseState st(*m);
+  Driver d{*m, {}};
+  const auto hips = *m->channel_index("hips_flexion");  // no filter: the value is the reading's
+  const auto kj = m->joints[static_cast<std::size_t>(m->joint_of_bone[*m->bone_index("hips")])].first_dof;
+  std::vector<double> a(m->channel_count, 0.0);
+  a[hips] = 0.3;
+  d.set(a, 2'000'000);
+  osteon::step(*m, st, d.readings, 2'000'000);
+  ASSERT_NEAR(st.dof[kj], 0.3, 1e-12);
+  a[hips] = 0.45;
+  d.set(a, 1'000'000);  // every channel's reading stamped before its last one
+  osteon::step(*m, st, d.readings, 3'000'000);
+  EXPECT_EQ(st.channels[hips].last_ns, 2'000'000);
+  EXPECT_NEAR(st.dof[kj], 0.3, 1e-12);
+  EXPECT_EQ(st.counters.backward_readings, m->channel_count);
+  // The same time again is not older: used (two readings of one instant).
+  d.set(a, 2'000'000);
+  osteon::step(*m, st, d.readings, 3'000'000);
+  EXPECT_NEAR(st.dof[kj], 0.45, 1e-12);
+  EXPECT_EQ(st.counters.backward_readings, m->channel_count);
+  // A channel never seen accepts any time.
+  osteon::PoseState fresh(*m);
+  d.set(a, -5);
+  osteon::step(*m, fresh, d.readings, 0);
+  EXPECT_EQ(fresh.counters.backward_readings, 0u);
+  EXPECT_EQ(fresh.channels[hips].last_ns, -5);
+}
+
 }  // namespace

@@ -19,6 +19,7 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -117,9 +118,19 @@ struct Mannequin {
   OutputFlags outputs;  // the config's [outputs.*] (paths resolved against the config's folder)
   std::unique_ptr<SkeletonModel> model;
   // What the loop steps with: model, or a recalibrated copy installed by SIGHUP (swapped
-  // atomically between cycles; replaced models stay alive until exit).
+  // atomically between cycles). The hand-over is epoch based (acquire_model / release_model on
+  // the cycle's side, reload_calibration / reclaim_models on the reloading thread's): a cycle
+  // announces the epoch it started in, and a replaced copy is freed, by the reloading thread,
+  // once no cycle that started before its replacement is still running.
   std::atomic<const SkeletonModel*> active{nullptr};
-  std::vector<std::unique_ptr<SkeletonModel>> retired;
+  struct InstalledModel {
+    std::unique_ptr<SkeletonModel> model;
+    std::uint64_t replaced_in = 0;  // the epoch in which it stopped being active; 0: still active
+  };
+  std::vector<InstalledModel> retired;              // the installed copies not yet freed
+  std::atomic<std::uint64_t> model_epoch{1};        // advanced by each install
+  std::atomic<std::uint64_t> cycle_epoch{0};        // the epoch the running cycle started in; 0: none runs
+  std::unique_ptr<std::mutex> reload_mutex = std::make_unique<std::mutex>();  // one reload at a time
   std::vector<std::unique_ptr<Source>> sources;
   LoopOptions loop;
   std::filesystem::path calibration_file;  // may be empty
@@ -135,6 +146,9 @@ struct Mannequin {
         model(std::move(o.model)),
         active(o.active.load()),
         retired(std::move(o.retired)),
+        model_epoch(o.model_epoch.load()),
+        cycle_epoch(o.cycle_epoch.load()),
+        reload_mutex(std::move(o.reload_mutex)),
         sources(std::move(o.sources)),
         loop(o.loop),
         calibration_file(std::move(o.calibration_file)),
@@ -179,8 +193,20 @@ struct ConfigReport {
                                                          const std::vector<Cia406Config>& nodes,
                                                          std::string interface = "can0");
 
-// Reloads the calibration file into a copy of the model and installs it for the next cycle.
+// Reloads the calibration file into a copy of the model and installs it for the next cycle,
+// then frees the replaced copies that no cycle can still use (reclaim_models). Any thread but
+// the cycle's; reloads are serialised.
 [[nodiscard]] Result<void> reload_calibration(Mannequin& m);
+// The cycle's side of the model hand-over: the model to step with, held until release_model.
+// Wait-free (two atomic loads and a store), never allocates or frees. One cycle at a time.
+[[nodiscard]] const SkeletonModel& acquire_model(Mannequin& m) noexcept;
+void release_model(Mannequin& m) noexcept;
+// Frees the replaced model copies that no running cycle can use (not on the cycle's thread).
+// Returns how many it freed.
+std::size_t reclaim_models(Mannequin& m);
+// The models alive: the loaded one and the installed copies not yet freed (at most 3 while a
+// loop runs, 2 when none does: the loaded one and the active copy).
+[[nodiscard]] std::size_t live_models(const Mannequin& m);
 // Captures the current readings as the neutral pose ("this is zero") and writes the
 // calibration file atomically.
 [[nodiscard]] Result<std::size_t> capture_zero(const Mannequin& m, const PoseState& state, const std::filesystem::path& file);
@@ -207,6 +233,7 @@ struct LoopStats {
   std::atomic<std::uint32_t> stale_channels{0};
   std::atomic<std::uint32_t> faulted_channels{0};
   std::atomic<std::uint64_t> readings{0};
+  std::atomic<std::uint64_t> backward_readings{0};  // readings older than their channel's last (ignored)
   LatencyHistogram latency;
   // Reading -> pose hand-off: from the earliest reading's timestamp of a cycle to the moment
   // its pose was handed to the sinks.

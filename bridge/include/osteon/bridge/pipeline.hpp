@@ -76,6 +76,7 @@ class Pipeline {
   // The newest snapshot into `out`; false when no cycle ran yet. Copies under a reader-side
   // lock only (the cycle never takes it).
   bool latest(CycleSnapshot& out) noexcept;
+  // The active model; valid until the next reload_calibration() (which may free it).
   [[nodiscard]] const SkeletonModel& model() const noexcept { return *m_.active.load(std::memory_order_acquire); }
   [[nodiscard]] Mannequin& mannequin() noexcept { return m_; }
   [[nodiscard]] const PoseState& state() const noexcept { return *state_; }  // after stop(), or between cycle() calls

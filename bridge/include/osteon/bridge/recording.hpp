@@ -5,8 +5,13 @@
 //   can.log     CAN frames in the `candump -L` log format (can-utils, python-can read it)
 //   hid.log     HID input reports, one line each: "SECONDS.NANOS TRANSPORT HEX"
 //   gpio.log    GPIO edges, one line each:        "SECONDS.NANOS TRANSPORT LINE R|F"
-//   cycles.log  one line per loop cycle:          "WAKE_NS COUNT_0 COUNT_1 ... LOST"
-//   meta.toml   format, config, rate, wall clock of the start, the transports
+//   cycles.log  one line per loop cycle:          "WAKE_NS COUNT_0 COUNT_1 ... LOST MERGED"
+//   links.log   each transport's link state at the first cycle and at every change:
+//                                                 "WAKE_NS TRANSPORT STATE"
+//   meta.toml   format and version, config, rate, wall clock of the start, the transports
+// A cycle whose items the ring lost (LOST > 0), or whose line holds the items of earlier cycles
+// whose end the ring lost (MERGED > 0), is incomplete: a replay reports it.
+// Version 1 recordings (no links.log, no MERGED column, no version key) still replay.
 // The real-time thread only copies items into a lock-free ring (full: the item is lost and the
 // cycle says so); an ordinary thread writes the files, flushes them every 200 ms (a crash loses
 // at most the last flush interval) and stops at a size limit.
@@ -18,6 +23,7 @@
 #include <osteon/rt_core/spsc_ring.hpp>
 #include <osteon/rt_core/error.hpp>
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
@@ -32,7 +38,9 @@
 
 namespace osteon {
 
-inline constexpr std::string_view kRecordingFormat = "osteon-recording/1";
+inline constexpr std::string_view kRecordingFormat = "osteon-recording/2";
+inline constexpr std::string_view kRecordingFormatV1 = "osteon-recording/1";  // still replayed
+inline constexpr unsigned kRecordingVersion = 2;
 
 enum class StreamKind : std::uint8_t { can, hid, gpio };
 [[nodiscard]] std::string_view to_string(StreamKind k) noexcept;
@@ -67,8 +75,18 @@ struct CycleLine {
   std::int64_t wake_ns = 0;
   std::vector<std::uint32_t> counts;  // per transport
   std::uint32_t lost = 0;
+  std::uint32_t merged = 0;  // (version 2) earlier cycles whose end marker was lost, merged into this one
+  [[nodiscard]] bool complete() const noexcept { return lost == 0 && merged == 0; }
 };
-[[nodiscard]] Result<CycleLine> parse_cycle_line(std::string_view line, std::size_t transports, std::string_view where);
+// `version`: 1 has no MERGED column.
+[[nodiscard]] Result<CycleLine> parse_cycle_line(std::string_view line, std::size_t transports, std::string_view where,
+                                                 unsigned version = kRecordingVersion);
+struct LinkLine {
+  std::int64_t wake_ns = 0;
+  std::uint16_t transport = 0;
+  LinkState state = LinkState::up;
+};
+[[nodiscard]] Result<LinkLine> parse_link_line(std::string_view line, std::string_view where);
 
 // CAN timestamps are carried at microsecond resolution everywhere (the candump log's), so that
 // a replay sees the very timestamps the live cycle decoded.
@@ -106,6 +124,9 @@ class Recorder {
   void can(std::uint16_t transport, std::span<const CanFrame> frames) noexcept;
   void hid(std::uint16_t transport, std::span<const HidReport> reports) noexcept;
   void gpio(std::uint16_t transport, std::span<const GpioEdge> edges) noexcept;
+  // The transports' link states as the cycle saw them (one per transport): recorded at the
+  // first cycle and whenever one changes.
+  void links(std::span<const LinkState> states, std::int64_t wake_ns) noexcept;
   void end_cycle(std::int64_t wake_ns) noexcept;
 
   // Load time: writes what is queued, closes the files, completes meta.toml. Idempotent.
@@ -125,18 +146,22 @@ class Recorder {
   std::vector<RecordedTransport> transports_;
   std::unique_ptr<SpscRing<Item>> ring_;
   std::uint32_t lost_in_cycle_ = 0;  // real-time thread only
+  std::uint32_t merged_ = 0;         // real-time thread only: end markers lost since the last one pushed
+  std::array<std::uint8_t, 64> last_link_{};  // real-time thread only: the states recorded last (0xFF: none)
   std::atomic<std::uint64_t> lost_{0}, cycles_{0}, items_{0}, bytes_{0};
   std::atomic<bool> truncated_{false}, stop_{false};
   std::FILE* can_ = nullptr;
   std::FILE* hid_ = nullptr;
   std::FILE* gpio_ = nullptr;
   std::FILE* cycles_f_ = nullptr;
+  std::FILE* links_ = nullptr;
   std::int64_t started_wall_ns_ = 0, started_mono_ns_ = 0;
   std::thread writer_;
 };
 
 // ---- replay ----
 struct RecordingMeta {
+  unsigned version = kRecordingVersion;  // 1: a recording made before the format had a version
   std::string config;
   double rate_hz = 1000.0;
   std::int64_t started_wall_ns = 0;
@@ -154,7 +179,15 @@ class Replay {
   [[nodiscard]] Result<bool> next_cycle();
   [[nodiscard]] std::int64_t wake_ns() const noexcept { return cycle_.wake_ns; }
   [[nodiscard]] std::uint32_t lost_in_cycle() const noexcept { return cycle_.lost; }
+  [[nodiscard]] bool cycle_complete() const noexcept { return cycle_.complete(); }
   [[nodiscard]] std::uint64_t cycles_read() const noexcept { return cycles_read_; }
+  // Cycles read so far whose items were not all recorded (lost, or merged after a lost end).
+  [[nodiscard]] std::uint64_t incomplete_cycles() const noexcept { return incomplete_; }
+  [[nodiscard]] std::int64_t first_incomplete_wake_ns() const noexcept { return first_incomplete_wake_; }
+  // The link state of `transport` in this cycle, as recorded (version 1: always up).
+  [[nodiscard]] LinkState link_state(std::size_t transport) const noexcept {
+    return transport < links_.size() ? links_[transport] : LinkState::up;
+  }
   // The items of `transport` in this cycle (loaded by next_cycle()).
   [[nodiscard]] std::span<const CanFrame> can(std::size_t transport) const noexcept;
   [[nodiscard]] std::span<const HidReport> hid(std::size_t transport) const noexcept;
@@ -171,9 +204,12 @@ class Replay {
   Replay() = default;
   RecordingMeta meta_;
   std::filesystem::path dir_;
-  std::unique_ptr<LineReader> cycles_r_, can_r_, hid_r_, gpio_r_;
+  std::unique_ptr<LineReader> cycles_r_, can_r_, hid_r_, gpio_r_, links_r_;
   CycleLine cycle_;
-  std::uint64_t cycles_read_ = 0;
+  std::uint64_t cycles_read_ = 0, incomplete_ = 0;
+  std::int64_t first_incomplete_wake_ = 0;
+  std::vector<LinkState> links_;
+  std::optional<LinkLine> next_link_;  // read ahead: the first link line of a later cycle
   std::vector<std::vector<CanFrame>> can_;
   std::vector<std::vector<HidReport>> hid_;
   std::vector<std::vector<GpioEdge>> gpio_;

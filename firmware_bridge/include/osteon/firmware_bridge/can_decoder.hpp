@@ -54,6 +54,11 @@ class CanDecoder {
 
   [[nodiscard]] const CanDecoderCounters& counters() const noexcept { return counters_; }
   void reset_counters() noexcept { counters_ = {}; }
+  // Every message's rolling counter starts anew (its next frame is accepted as a first one):
+  // for a link that comes back from an outage. noexcept, no allocation.
+  void reset_streams() noexcept {
+    for (auto& m : messages_) m.stream.reset();
+  }
   [[nodiscard]] std::size_t message_count() const noexcept { return messages_.size(); }
   [[nodiscard]] std::size_t binding_count() const noexcept { return outputs_.size(); }
 

@@ -66,6 +66,10 @@ class HidDecoder {
 
   [[nodiscard]] const HidDecoderCounters& counters() const noexcept { return counters_; }
   [[nodiscard]] const HidReportMap& map() const noexcept { return map_; }
+  // Every report's rolling counter starts anew (a link back from an outage). noexcept.
+  void reset_streams() noexcept {
+    for (auto& s : streams_) s.reset();
+  }
 
  private:
   HidReportMap map_;

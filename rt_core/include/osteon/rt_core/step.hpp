@@ -48,6 +48,7 @@ struct StepCounters {
   std::uint64_t readings = 0;
   std::uint64_t unknown_channel_readings = 0;  // channel index beyond the model: ignored
   std::uint64_t rejected_readings = 0;         // non-finite values, or values whose calibration overflows: a fault
+  std::uint64_t backward_readings = 0;         // stamped before the channel's last reading: ignored
   std::uint32_t stale_channels = 0;            // this cycle
   std::uint32_t faulted_channels = 0;          // this cycle
   std::uint32_t clamped_dofs = 0;              // this cycle
