@@ -360,8 +360,8 @@ print(n, " ".join("%X" % i for i in sorted(ids)))
   // Every frame of every cycle: the cycles log says how many.
   std::size_t frames = 0;
   std::ifstream cyc(rec / "cycles.log");
-  std::int64_t wake = 0, c = 0, lost = 0;
-  while (cyc >> wake >> c >> lost) frames += static_cast<std::size_t>(c);
+  std::int64_t wake = 0, c = 0, lost = 0, merged = 0;
+  while (cyc >> wake >> c >> lost >> merged) frames += static_cast<std::size_t>(c);  // (format 2: LOST MERGED)
   EXPECT_GT(frames, 0u);
   EXPECT_EQ(out, std::to_string(frames) + " 100 101 102 103 104 105 106 107\n");
 }
