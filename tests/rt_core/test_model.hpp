@@ -6,6 +6,7 @@
 #include <osteon/rt_core/step.hpp>
 
 #include "../anatomy/test_util.hpp"
+#include "model64.hpp"  // model64(): the benchmarks' second model
 
 #include <gtest/gtest.h>
 
@@ -51,42 +52,5 @@ inline double raw_for(const ChannelCalibration& c, double angle) {
   return 0.0;
 }
 
-// 64 bones: a root and 3 chains of 21 (the benchmarks' second model).
-inline std::unique_ptr<SkeletonModel> model64() {
-  // 64 bones: a root and 3 chains of 21, every bone with a joint cycling hinge / universal /
-  // ball, 128 DOFs, each fed by its own channel.
-  std::vector<BoneRest> bones;
-  RigConfig rig;
-  rig.source = "model64";
-  for (int i = 0; i < 64; ++i) {
-    BoneRest b;
-    b.name = "b" + std::to_string(i);
-    if (i > 0) b.parent = "b" + std::to_string(i <= 3 ? 0 : i - 3);
-    b.frame.centre = {0.1 * (i % 3), 0.05 * i, 0.0};
-    bones.push_back(b);
-  }
-  std::size_t ch = 0;
-  for (int i = 0; i < 64; ++i) {
-    JointConfig j;
-    j.bone = "b" + std::to_string(i);
-    const int dofs = i % 3 == 0 ? 1 : (i % 3 == 1 ? 2 : 3);
-    j.type = static_cast<JointType>(dofs);
-    if (dofs == 1) j.axes = {{1, 0, 0}};
-    if (dofs == 2) j.axes = {{0, 0, 1}, {1, 0, 0}};
-    if (ch + static_cast<std::size_t>(dofs) > kMaxChannels) {
-      j.type = JointType::hinge;
-      j.axes = {{1, 0, 0}};
-    }
-    for (int k = 0; k < static_cast<int>(j.type) && ch < kMaxChannels; ++k) {
-      rig.channels.push_back({"c" + std::to_string(ch), {}});
-      j.inputs.push_back({"c" + std::to_string(ch), static_cast<std::size_t>(k), 1.0});
-      ++ch;
-    }
-    rig.joints.push_back(j);
-  }
-  auto m = build_skeleton_model(bones, rig);
-  if (!m) throw std::runtime_error(m.error().message);
-  return std::make_unique<SkeletonModel>(std::move(*m));
-}
 
 }  // namespace osteon::test
