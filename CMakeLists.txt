@@ -66,8 +66,9 @@ add_subdirectory(bridge)
 add_subdirectory(hil_mocks)
 if(OSTEON_BUILD_APPS)
   add_subdirectory(apps/osteon)
-  # The peer of the hardware-in-the-loop VM (tests/hil, x86-64 guest): native builds only.
-  if(NOT CMAKE_CROSSCOMPILING)
+  # The peer of the hardware-in-the-loop VM (tests/hil): native builds (x86-64 guest) and the
+  # aarch64 cross build (the arm64 guest, tests/hil/run-hil --arch arm64).
+  if(NOT CMAKE_CROSSCOMPILING OR CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
     add_subdirectory(apps/mock_mannequin)
   endif()
 endif()

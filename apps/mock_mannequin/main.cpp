@@ -12,7 +12,9 @@
 //   osteon-mock-mannequin verify CONFIG --poses POSES --stats STATS --log LOG [--expect-fault]
 //       Prints one "HIL-CHECK <name> PASS|FAIL <detail>" line per assertion and the measured
 //       times; exit status 0 when all pass.
-//   osteon-mock-mannequin exit CODE   QEMU isa-debug-exit (port 0xf4): QEMU exits (CODE << 1) | 1.
+//   osteon-mock-mannequin exit CODE   x86-64: QEMU isa-debug-exit (port 0xf4): QEMU exits (CODE << 1) | 1.
+//                                     aarch64: semihosting SYS_EXIT (ADP_Stopped_ApplicationExit):
+//                                     QEMU exits CODE (needs -semihosting-config enable=on,userspace=on).
 #include <osteon/bridge/bridge.hpp>
 #include <osteon/rt_core/clock.hpp>
 
@@ -32,6 +34,7 @@
 #include <toml++/toml.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -656,6 +659,16 @@ int main(int argc, char** argv) {
     }
     outb(static_cast<unsigned char>(code), 0xf4);
     return 0;
+#elif defined(__aarch64__)
+    // Semihosting SYS_EXIT (operation 0x18) with the AArch64 parameter block {reason, code}:
+    // reason ADP_Stopped_ApplicationExit (0x20026) makes QEMU exit with `code`. HLT #0xF000 is the
+    // A64 semihosting trap; without semihosting enabled it is an undefined instruction (SIGILL).
+    const std::uint64_t block[2] = {0x20026, static_cast<std::uint64_t>(code)};
+    register std::uint64_t x0 asm("x0") = 0x18;
+    register const std::uint64_t* x1 asm("x1") = block;
+    asm volatile("hlt #0xf000" : "+r"(x0) : "r"(x1) : "memory");
+    std::fputs("osteon-mock-mannequin: semihosting SYS_EXIT returned (QEMU without -semihosting-config?)\n", stderr);
+    return 1;
 #else
     (void)code;
     return 1;

@@ -10,3 +10,18 @@ foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
   set_tests_properties(hil.${scenario} PROPERTIES LABELS hil FIXTURES_REQUIRED hil_image TIMEOUT 150
     RESOURCE_LOCK hil_vm)
 endforeach()
+
+# The same scenarios on Debian's arm64 kernel (label hil-arm64): qemu-system-aarch64 -M virt -cpu
+# cortex-a53 with the cross-aarch64 build's osteon, mock mannequin and drivers tests (run-hil
+# --arch arm64).
+# Registered here, in the native tree, run after the aarch64 build and its package (.ci/test's
+# stage "hil-arm64"); the test presets and the test counts leave labels hil-arm64 and board-arm64 out.
+set(OSTEON_CROSS_AARCH64_DIR "${PROJECT_SOURCE_DIR}/build/cross-aarch64" CACHE PATH
+  "The cross-aarch64 build (osteon, osteon-mock-mannequin, osteon_drivers_tests and the arm64 package) the arm64 HIL and board tests use")
+add_test(NAME hil-arm64.image COMMAND ${_hil} --arch arm64 image ${OSTEON_CROSS_AARCH64_DIR})
+set_tests_properties(hil-arm64.image PROPERTIES LABELS hil-arm64 FIXTURES_SETUP hil_arm64_image TIMEOUT 1800)
+foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
+  add_test(NAME hil-arm64.${scenario} COMMAND ${_hil} --arch arm64 boot ${OSTEON_CROSS_AARCH64_DIR} ${scenario})
+  set_tests_properties(hil-arm64.${scenario} PROPERTIES LABELS hil-arm64 FIXTURES_REQUIRED hil_arm64_image TIMEOUT 200
+    RESOURCE_LOCK hil_vm)
+endforeach()
