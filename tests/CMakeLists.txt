@@ -47,6 +47,9 @@ if(OSTEON_BUILD_TESTS)
     osteon_add_test(osteon_bridge_alloc_tests SOURCES bridge/alloc_test.cpp support/alloc_guard.cpp
       LIBS osteon::bridge osteon::hil_mocks LABELS unit)
     target_compile_options(osteon_bridge_alloc_tests PRIVATE -Wno-mismatched-new-delete)
+    # sd_notify's socket protocol and the READY / WATCHDOG policy (the unit's Type=notify).
+    osteon_add_test(osteon_service_notify_tests SOURCES bridge/service_notify_test.cpp
+      LIBS osteon::bridge LABELS unit)
     add_subdirectory(cli)
     if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
       add_subdirectory(hil)  # label hil: the QEMU VM (tests/hil/run-hil)

@@ -15,6 +15,8 @@
 #include <osteon/bridge/bench.hpp>
 #include <osteon/bridge/outputs_sink.hpp>
 #include <osteon/bridge/pipeline.hpp>
+#include <osteon/bridge/service_notify.hpp>
+#include <osteon/rt_core/clock.hpp>
 #include <osteon/hil_mocks/mock_mannequin_transports.hpp>
 
 #include <osteon/anatomy/frames.hpp>
@@ -200,9 +202,12 @@ void add_input_options(CLI::App* cmd, FramesArgs& a) {
 
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_reload{false};
+std::atomic<bool> g_stall{false};  // --test-stall-signal: SIGUSR2 stalls the loop
 extern "C" void on_signal(int sig) {
   if (sig == SIGHUP) {
     g_reload.store(true);
+  } else if (sig == SIGUSR2) {
+    g_stall.store(true);
   } else {
     g_stop.store(true);
   }
@@ -222,6 +227,20 @@ struct RunArgs {
   std::string record;          // --record DIR
   double record_max_mb = 1024;  // --record-max-mb
   std::string config_path;     // for the recording's meta
+  bool test_stall_signal = false;  // --test-stall-signal
+};
+
+// --test-stall-signal (tests only: the board test's watchdog check): after SIGUSR2 the loop thread
+// blocks in this sink until the process is told to stop, as a driver hanging in the cycle would.
+// The cycle counter stands still, so the watchdog pings stop (ServiceNotifier::tick).
+struct StallSink final : osteon::PoseSink {
+  void publish(const osteon::CycleSnapshot& /*snapshot*/) noexcept override {
+    if (!g_stall.load(std::memory_order_relaxed)) return;
+    while (!g_stop.load(std::memory_order_relaxed)) {  // NOLINT: deliberately blocking (the test's stall)
+      const timespec ts{0, 10'000'000};
+      nanosleep(&ts, nullptr);
+    }
+  }
 };
 
 void print_rt_log(osteon::RtLog& log, bool tty) {
@@ -242,6 +261,18 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
              m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
   for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
+  StallSink stall;
+  if (a.test_stall_signal) {
+    std::signal(SIGUSR2, on_signal);
+    if (auto ok = p->add_sink(stall); !ok) return report(ok.error());
+    fmt::print(stderr, "osteon: --test-stall-signal: SIGUSR2 stalls the loop (tests only)\n");
+  }
+  // Under a service manager (Type=notify): READY=1 after the first completed cycle, WATCHDOG=1
+  // from this (non-real-time) thread only while the loop's cycle counter advances.
+  osteon::ServiceNotifier notifier = osteon::ServiceNotifier::from_environment();
+  if (notifier.enabled())
+    fmt::print(stderr, "osteon: service manager notification on, watchdog {}\n",
+               notifier.watchdog_ns() > 0 ? fmt_ns(notifier.watchdog_ns()) : std::string("off"));
   // The config's [outputs.*], each replaced by its flag when given.
   if (auto ok = p->add_outputs(m.outputs.merged_over(a.outputs)); !ok) return report(ok.error());
   for (const auto& o : p->outputs()->outputs())
@@ -260,13 +291,24 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   std::uint64_t last_cycles = 0;
   auto last = std::chrono::steady_clock::now();
   auto snap = std::make_unique<osteon::CycleSnapshot>();
+  const std::string ready_status = fmt::format("loop running at {:.0f} Hz", m.loop.rate_hz);
+  bool stall_reported = false;
   while (p->running()) {
     if (g_stop.load()) p->stop();
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     print_rt_log(p->log(), tty);
+    if (g_stall.load() && !stall_reported) {
+      fmt::print(stderr, "osteon: SIGUSR2: the loop stalls now (--test-stall-signal)\n");
+      stall_reported = true;
+    }
+    const bool was_ready = notifier.ready();
+    notifier.tick(p->stats().cycles.load(), osteon::monotonic_ns(), ready_status);
+    if (!was_ready && notifier.ready()) fmt::print(stderr, "osteon: READY=1 sent (first cycle completed)\n");
     if (g_reload.exchange(false)) {
+      notifier.notify("RELOADING=1");
       auto ok = p->reload_calibration();
       fmt::print(stderr, "{}osteon: SIGHUP: {}\n", tty ? "\n" : "", ok ? "calibration reloaded" : ok.error().message);
+      notifier.notify(ok ? "READY=1\nSTATUS=calibration reloaded" : "READY=1\nSTATUS=calibration reload failed");
     }
     const auto now = std::chrono::steady_clock::now();
     if (a.quiet || now - last < std::chrono::seconds(1) || !p->latest(*snap)) continue;
@@ -281,6 +323,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     last_cycles = snap->loop.cycles;
     last = now;
   }
+  notifier.notify("STOPPING=1");
   p->stop();  // joins the loop, stops the recorder, the outputs send what is queued
   print_rt_log(p->log(), tty);
   if (auto* rec = p->recorder()) {
@@ -411,6 +454,8 @@ int main(int argc, char** argv) {
   run->add_option("--seconds", ra.seconds, "stop after this many seconds (default: until SIGINT/SIGTERM)");
   run->add_flag("-q,--quiet", ra.quiet, "no live status");
   run->add_option("--stats", ra.stats, "at exit, write the sources' counters and link state changes as JSON to FILE");
+  run->add_flag("--test-stall-signal", ra.test_stall_signal,
+                "tests only: SIGUSR2 makes the loop stall (checks a service manager's watchdog)");
   add_output_flags(run);
   add_record_flags(run);
   std::string replay_dir;

@@ -107,7 +107,7 @@ foreach(line "ExecStart=/usr/bin/osteon run /etc/osteon/mannequin.toml"
              "AmbientCapabilities=CAP_SYS_NICE CAP_IPC_LOCK" "CapabilityBoundingSet=CAP_SYS_NICE CAP_IPC_LOCK"
              "LimitRTPRIO=99" "LimitMEMLOCK=infinity" "NoNewPrivileges=yes" "ProtectSystem=strict"
              "ProtectHome=yes" "PrivateTmp=yes" "StateDirectory=osteon" "ConfigurationDirectory=osteon"
-             "WantedBy=multi-user.target")
+             "Type=notify" "WatchdogSec=5s" "WantedBy=multi-user.target")
   string(FIND "${unit}" "\n${line}" at)
   check("unit line `${line}`" at GREATER -1)
 endforeach()
