@@ -75,7 +75,7 @@ bool ServiceNotifier::notify(std::string_view message) noexcept {
     return false;
   }
   // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the sockets API
-  const ssize_t n = ::sendto(fd_, message.data(), message.size(), MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&addr), len);
+  const ssize_t n = ::sendto(fd_, message.data(), message.size(), MSG_NOSIGNAL | MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&addr), len);
   if (n < 0 || static_cast<std::size_t>(n) != message.size()) {
     error_ = fmt::format("sendto {}: {}", socket_, n < 0 ? std::strerror(errno) : "short datagram");
     return false;
