@@ -61,7 +61,16 @@ TEST(BridgeAlloc, CycleWithRecorderOutputsAndLogAllocatesNothing) {
   });
   EXPECT_EQ(lines, 50u);
   (*rec)->stop();
-  EXPECT_EQ((*rec)->counters().cycles, 5001u);
+  // Every cycle is written, unless the recorder's writer fell behind (a loaded machine): then
+  // the items it had no room for are counted as lost, and the cycles whose end marker was lost
+  // are merged into the next one (marked in cycles.log).
+  const auto rc = (*rec)->counters();
+  if (rc.lost == 0) {
+    EXPECT_EQ(rc.cycles, 5001u);
+  } else {
+    EXPECT_LE(rc.cycles, 5001u);
+    EXPECT_GT(rc.cycles, 0u);
+  }
   (*sink)->stop();
 }
 

@@ -72,7 +72,8 @@ struct Replayed {
   std::optional<Mannequin> m;
   std::unique_ptr<PoseState> state;
 };
-Replayed open_replay(const std::filesystem::path& dir, Layout l, const CalibrationSet& cal) {
+Replayed open_replay(const std::filesystem::path& dir, Layout l, const CalibrationSet& cal,
+                     osteon::StepPath step_path = osteon::StepPath::fast) {
   Replayed r;
   auto rp = Replay::open(dir);
   if (!rp) throw std::runtime_error(rp.error().message);
@@ -87,7 +88,7 @@ Replayed open_replay(const std::filesystem::path& dir, Layout l, const Calibrati
     if (!applied) throw std::runtime_error(applied.error().message);
     *r.m->model = std::move(*applied);
   }
-  r.state = std::make_unique<PoseState>(*r.m->model);
+  r.state = std::make_unique<PoseState>(*r.m->model, osteon::StepOptions{step_path, osteon::kOutputWorldPose});
   return r;
 }
 
@@ -177,7 +178,9 @@ TEST(RecordingReplay, LinkStateChangesAreRecordedAndReplayed) {
 }
 
 // tests/data/recording-v1: written by the code before the format had a version (its README).
-// It opens as version 1 (no links.log, no MERGED column), and replays to the poses it gave then.
+// It opens as version 1 (no links.log, no MERGED column), and replays to the poses it gave then:
+// bit for bit on the reference step path, the only path that code had (the fast path agrees
+// with it within its documented bounds, not to the last bit).
 TEST(RecordingReplay, AFirstFormatRecordingStillReplays) {
   const auto dir = std::filesystem::path(OSTEON_SOURCE_DIR) / "tests/data/recording-v1";
   ASSERT_FALSE(std::filesystem::exists(dir / "links.log"));
@@ -188,7 +191,7 @@ TEST(RecordingReplay, AFirstFormatRecordingStillReplays) {
     while (in >> name >> value) cal.entries.push_back({name, std::strtod(value.c_str(), nullptr)});
   }
   ASSERT_EQ(cal.entries.size(), 1u);
-  auto r = open_replay(dir, Layout::mixed_gpio, cal);
+  auto r = open_replay(dir, Layout::mixed_gpio, cal, osteon::StepPath::reference);
   EXPECT_EQ(r.replay->meta().version, 1u);
   auto again = replay_all(r);
   std::istringstream want(read_text(dir / "expected-digests.txt"));
