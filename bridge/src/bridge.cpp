@@ -886,7 +886,7 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
           push(c.error(ln, "web.listen", parsed.error().message));
         else if (parsed->port == 0)
           push(c.error(ln, "web.listen", "the port must be 1..65535"));
-        else
+        else if (listen)
           m.web_listen = *listen;
       }
     }

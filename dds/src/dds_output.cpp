@@ -169,6 +169,7 @@ Result<void> DdsOutput::Impl::open() {
     for (std::size_t k = 0; k < model.joints[j].dofs; ++k)
       dof_names.push_back(fmt::format("{}.{}", model.bone_names[model.joints[j].bone], k));
   std::vector<char*> dof_ptrs;
+  dof_ptrs.reserve(dof_names.size());
   for (auto& s : dof_names) dof_ptrs.push_back(s.data());
   osteon_msg_Description d{};
   std::memcpy(d.mannequin_id, skeleton.mannequin_id, sizeof d.mannequin_id);
@@ -322,10 +323,11 @@ void DdsOutput::stop() noexcept {
 }
 
 DdsCounters DdsOutput::counters() const noexcept {
-  constexpr auto r = std::memory_order_relaxed;
-  return {impl_->published.load(r),        impl_->skipped.load(r), impl_->decimated.load(r),
-          impl_->write_errors.load(r),     impl_->deadlines_missed.load(r), impl_->cpu_ns.load(r),
-          impl_->wall_ns.load(r)};
+  constexpr auto kRelaxed = std::memory_order_relaxed;
+  return {impl_->published.load(kRelaxed),    impl_->skipped.load(kRelaxed),
+          impl_->decimated.load(kRelaxed),    impl_->write_errors.load(kRelaxed),
+          impl_->deadlines_missed.load(kRelaxed), impl_->cpu_ns.load(kRelaxed),
+          impl_->wall_ns.load(kRelaxed)};
 }
 
 const DdsOptions& DdsOutput::options() const noexcept { return impl_->options; }
