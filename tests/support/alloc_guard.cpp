@@ -14,7 +14,15 @@
 //    be replaced; the sanitizer's malloc/free hooks count it, and they also see what the operators
 //    allocate (through malloc), so the operators do not count again.
 #ifdef OSTEON_SANITIZED
+#if __has_include(<sanitizer/allocator_interface.h>)
 #include <sanitizer/allocator_interface.h>
+#else
+// GCC 12 ships no allocator_interface.h, but its sanitizer runtimes export the hook installer
+// (sanitizer_common); weak, so that a runtime without it leaves it null (and the guard says so).
+extern "C" __attribute__((weak)) int __sanitizer_install_malloc_and_free_hooks(
+    void (*malloc_hook)(const volatile void*, std::size_t), void (*free_hook)(const volatile void*));
+#define OSTEON_WEAK_SANITIZER_HOOKS 1
+#endif
 #else
 extern "C" {
 void* __libc_malloc(std::size_t);
@@ -42,7 +50,12 @@ void* raw_alloc(std::size_t n) noexcept { return std::malloc(n); }
 void* raw_aligned(std::size_t a, std::size_t n) noexcept { return std::aligned_alloc(a, (n + a - 1) / a * a); }
 void raw_free(void* p) noexcept { std::free(p); }
 const bool g_hooks = [] {
+#ifdef OSTEON_WEAK_SANITIZER_HOOKS
+  const bool ok = __sanitizer_install_malloc_and_free_hooks != nullptr &&
+                  __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free) != 0;
+#else
   const bool ok = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free) != 0;
+#endif
   std::fprintf(stderr, ok ? "allocation guard: sanitizer build: C allocations counted through the sanitizer's "
                             "malloc/free hooks\n"
                           : "allocation guard: sanitizer build without malloc/free hooks: C allocations "
