@@ -242,7 +242,8 @@ TEST(PipelineReload, ReplacedModelsAreFreedSoMemoryStaysFlatOver1000Reloads) {
   lo.lock_memory = false;
   ASSERT_TRUE((*p)->start(lo));
   std::size_t most = 0;
-  std::size_t heap_at_100 = 0, heap_at_1000 = 0;
+  [[maybe_unused]] std::size_t heap_at_100 = 0;
+  [[maybe_unused]] std::size_t heap_at_1000 = 0;
   for (int k = 1; k <= 1000; ++k) {
     if (k % 100 == 0) {
       ASSERT_TRUE(save_calibration({{{"knee_l", 2048.0 + k}}}, cal));
