@@ -263,7 +263,8 @@ void DdsOutput::Impl::run() noexcept {
       misses = 0;
       const CycleSnapshot& s = reader.front();
       if (s.seq > last_seq) {
-        if (last_seq != 0 && s.seq > last_seq + 1) skipped.fetch_add(s.seq - last_seq - 1, std::memory_order_relaxed);
+        // (seq counts from 1: cycles before the first snapshot taken are skipped too)
+        if (s.seq > last_seq + 1) skipped.fetch_add(s.seq - last_seq - 1, std::memory_order_relaxed);
         last_seq = s.seq;
         if (decimator.accept(s.t_ns))
           write(s);

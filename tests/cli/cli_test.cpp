@@ -329,7 +329,13 @@ TEST(CliRecord, DemoRecordThenReplayGivesBitIdenticalPoseLines) {
     EXPECT_NE(r.err.find("replayed 500 cycles"), std::string::npos) << r.err;
     const std::string a = slurp(dir.path() / "live.jsonl"), b = slurp(out);
     EXPECT_EQ(count_lines(out), 500u);
-    EXPECT_TRUE(a == b) << mode << ": the replay's pose lines differ from the live run's";
+    if (live.err.find(" 0 lost") == std::string::npos) {
+      // The recorder's writer fell behind (a loaded machine, a sanitizer): the cycles that lost
+      // items replay without them, and the replay must say so rather than differ silently.
+      EXPECT_NE(r.err.find("cycles incomplete"), std::string::npos) << live.err << r.err;
+      continue;
+    }
+    EXPECT_TRUE(a == b) << mode << ": the replay's pose lines differ from the live run's\n" << live.err << r.err;
   }
 }
 

@@ -65,7 +65,13 @@ TEST(DdsOutputThread, WritesTheCycleSnapshotsWhileTheLoopRuns) {
     std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
   (*p)->stop();
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the output writes the last one
+  // The output writes the last one (bounded: 2 s; under ThreadSanitizer it takes a while).
+  for (int i = 0; i < 400; ++i) {
+    const auto k = (*out)->counters();
+    if (k.published + k.skipped + k.decimated >= cycles) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
   (*out)->stop();
   take();
   const auto c = (*out)->counters();
