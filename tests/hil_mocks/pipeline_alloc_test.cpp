@@ -5,6 +5,8 @@
 // of each test config, through faults on every transport the config has.
 #include "simulated_pipeline.hpp"
 
+#include <osteon/outputs/build_info.hpp>
+
 #include <atomic>
 #include <filesystem>
 #include <unistd.h>
@@ -65,7 +67,7 @@ TEST(AllocPipeline, EveryOutputAndTheRecorderAllocateNothingInTheCycle) {
   osteon::OutputFlags outs;
   outs.poses = (dir / "poses.txt").string();
   outs.udp = "127.0.0.1:9";
-  outs.igtl = "127.0.0.1:0";
+  if constexpr (osteon::kHaveOpenIGTLink) outs.igtl = "127.0.0.1:0";  // (native builds only)
   outs.shm = "osteon-alloc-" + std::to_string(::getpid());
   ASSERT_TRUE(p.add_outputs(outs));
   osteon::RecorderOptions ro;

@@ -201,9 +201,20 @@ TEST(RecordingReplay, AFirstFormatRecordingStillReplays) {
   while (want >> wake >> replayed >> live) expected.emplace_back(wake, std::stoull(replayed, nullptr, 16));
   ASSERT_EQ(expected.size(), 300u);
   ASSERT_EQ(again.digests.size(), expected.size());
+  // The digests are of doubles computed on x86-64: another architecture's libm and code
+  // generation round differently (seen on aarch64 under qemu: cycle 0 differs in its last bits),
+  // so the bits are compared on x86-64 alone; elsewhere the replay's schedule and link states
+  // are checked.
+#if defined(__x86_64__)
+  constexpr bool kSameBits = true;
+#else
+  constexpr bool kSameBits = false;
+#endif
   for (std::size_t k = 0; k < expected.size(); ++k) {
     ASSERT_EQ(again.wakes[k], expected[k].first) << "cycle " << k;
-    ASSERT_EQ(again.digests[k], expected[k].second) << "cycle " << k;
+    if (kSameBits) {
+      ASSERT_EQ(again.digests[k], expected[k].second) << "cycle " << k;
+    }
     for (LinkState s : again.states[k]) ASSERT_EQ(s, LinkState::up);
   }
   EXPECT_EQ(r.replay->incomplete_cycles(), 0u);
