@@ -73,7 +73,7 @@ TEST(AllocPipeline, EveryOutputAndTheRecorderAllocateNothingInTheCycle) {
   osteon::RecorderOptions ro;
   ro.dir = dir / "rec";
   ASSERT_TRUE(p.record(ro));
-  ASSERT_EQ(p.outputs()->outputs().size(), 4u);
+  ASSERT_EQ(p.outputs()->outputs().size(), osteon::kHaveOpenIGTLink ? 4u : 3u);
   b.cycle(1'000'000);  // warm-up outside the guard
   std::size_t allocations = 0;
   std::uint64_t readings = 0;
