@@ -30,7 +30,7 @@ const osteon::Dbc& reference_dbc() {
 void check_counts(const osteon::CanDecoderCounters& c) {
   // Each frame ends in exactly one bucket.
   OSTEON_FUZZ_CHECK(c.decoded + c.unknown_id + c.short_frames + c.not_data + c.integrity.repeated +
-                        c.integrity.corrupted ==
+                        c.integrity.corrupted + c.integrity.reordered ==
                     c.frames);
   OSTEON_FUZZ_CHECK(c.decoded == c.integrity.accepted || c.integrity.accepted == 0);
 }

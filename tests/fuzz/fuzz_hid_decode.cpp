@@ -66,7 +66,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const auto& c = dec.counters();
   OSTEON_FUZZ_CHECK(c.reports == reports);
-  OSTEON_FUZZ_CHECK(c.decoded + c.unknown_report + c.short_reports + c.integrity.repeated + c.integrity.corrupted ==
+  OSTEON_FUZZ_CHECK(c.decoded + c.unknown_report + c.short_reports + c.integrity.repeated + c.integrity.corrupted +
+                        c.integrity.reordered ==
                     c.reports);
   return 0;
 }
