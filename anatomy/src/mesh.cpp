@@ -177,8 +177,10 @@ Result<void> check_ply_header(const std::filesystem::path& path) {
       min_body += elem_count * elem_bytes;
       std::string name;
       long long count = -1;
-      ls >> name >> count;
-      if (name.empty() || count < 0 || count > 0x7FFFFFFF) return bad(n, "element needs a name and a count");
+      // (a count that does not parse leaves the stream failed and count 0: refused, as assimp
+      // hangs on such a line, found by the fuzzer)
+      if (!(ls >> name >> count) || name.empty() || count < 0 || count > 0x7FFFFFFF)
+        return bad(n, "element needs a name and a count");
       elem_count = static_cast<std::uint64_t>(count);
       elem_bytes = 0;
     } else if (kw == "property") {
