@@ -14,7 +14,13 @@ target_compile_definitions(osteon_dds_tests PRIVATE OSTEON_EXE="$<TARGET_FILE:os
   TF_PROBE="$<TARGET_FILE:osteon_dds_tf_probe>" OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 osteon_target_warnings(osteon_dds_tests)
 add_dependencies(osteon_dds_tests osteon osteon_dds_tf_probe)
-gtest_discover_tests(osteon_dds_tests PROPERTIES LABELS "dds;host" TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(osteon_dds_tests PROPERTIES TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+# Two labels: gtest_discover_tests flattens a list-valued property (LABELS "dds;host" became
+# LABELS dds and a property named host), so the labels are set by a script ctest includes after
+# the discovered tests (osteon_dds_tests_TESTS is the list the discovery writes).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/dds_labels.cmake
+  "set_tests_properties(\${osteon_dds_tests_TESTS} PROPERTIES LABELS \"dds;host\")\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/dds_labels.cmake)
 
 # The measurement (README, "DDS: measured"): a documented command, not a test; not built by
 # default (EXCLUDE_FROM_ALL: CI builds nothing it does not run).
