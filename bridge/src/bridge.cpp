@@ -250,7 +250,7 @@ class Cia406Source final : public Source {
         n += d.decode(frames_[i], out.subspan(n));
         const NmtState after = d.nmt_state();
         if (after != before && (after == NmtState::bootup || after == NmtState::pre_operational))
-          (void)t_->send(nmt_start_frame(d.config().node_id, now));  // a node (re)booted
+          (void)t_->post(nmt_start_frame(d.config().node_id, now));  // a node (re)booted: the link thread sends
       }
     }
     return n;
@@ -261,13 +261,15 @@ class Cia406Source final : public Source {
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
   std::string stats_json() const override {
     Json j = link_json("cia406", t_->counters());
+    j["sent"] = t_->counters().sent;  // NMT commands, sent by the link thread
+    j["send_failed"] = t_->counters().send_failed;
     add_budget(j, t_->counters(), Json{{"max_frames", budget_.frames}, {"max_error_frames", budget_.error_frames}});
     return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 
  private:
   void start_all(std::int64_t now) noexcept {
-    for (const auto& d : d_) (void)t_->send(nmt_start_frame(d.config().node_id, now));
+    for (const auto& d : d_) (void)t_->post(nmt_start_frame(d.config().node_id, now));
   }
   std::string what_;
   std::unique_ptr<CanTransport> t_;

@@ -2,6 +2,8 @@
 
 #include "clock.hpp"
 
+#include "osteon/rt_core/spsc_ring.hpp"
+
 #include <fmt/format.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
@@ -28,6 +30,9 @@ namespace osteon {
 namespace {
 
 constexpr std::size_t kBatch = 32;
+// Frames the real-time thread may post between two link-thread passes (CiA 406: one NMT command
+// per node and event; a mannequin has a few dozen nodes at most).
+constexpr std::size_t kOutbox = 64;
 constexpr std::int64_t kOffsetRefreshNs = 1'000'000'000;
 // One frame's control data: the SO_TIMESTAMPNS timespec and the SO_RXQ_OVFL counter.
 constexpr std::size_t kControlBytes = CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t));
@@ -40,6 +45,7 @@ struct SocketCanTransport::Impl {
   ifreq ifr{};  // the interface name, pre-filled for the SIOCGIF* checks while down
   std::vector<can_filter> filters;  // kept for a rebind after ENODEV
   std::atomic<bool> needs_rebind{false};  // receive() -> link thread
+  SpscRing<CanFrame> outbox{kOutbox};     // post() (the real-time thread) -> link thread, which sends
 
   // The link thread: while the link is down, looks at the interface and rebinds (never the cycle).
   std::mutex link_mutex;
@@ -87,7 +93,8 @@ struct SocketCanTransport::Impl {
     link_wake.notify_all();
     link_thread.join();
   }
-  // Sleeps in steps of at most 10 ms (stop is seen at once through the condition variable); while
+  // Sleeps in steps of at most 10 ms (stop is seen at once through the condition variable); each
+  // step sends what the real-time thread posted (so a posted frame leaves within one step); while
   // the link is down, checks the interface every recheck interval, the first time at once.
   void link_loop() {
     const auto step = std::chrono::nanoseconds(std::min<std::int64_t>(options.recheck_interval_ns, 10'000'000));
@@ -95,6 +102,9 @@ struct SocketCanTransport::Impl {
     bool was_down = false;
     std::int64_t next_check = 0;
     while (!link_stop) {
+      lk.unlock();
+      drain_outbox();
+      lk.lock();
       const std::int64_t now = detail::monotonic_ns();
       const bool down = state.load(std::memory_order_relaxed) == LinkState::down;
       if (down && !was_down) next_check = now;
@@ -260,6 +270,23 @@ struct SocketCanTransport::Impl {
     return n;
   }
 
+  // Link thread: sends the posted frames (a refused one is counted, not retried: a CiA 406 NMT
+  // command is posted again on the node's next state change).
+  void drain_outbox() noexcept {
+    for (std::size_t i = 0; i < kOutbox; ++i) {
+      const CanFrame* f = outbox.front();
+      if (f == nullptr) break;
+      const CanFrame frame = *f;
+      outbox.pop();
+      if (!send(frame)) AtomicLinkCounters::add(counters.send_failed);
+    }
+  }
+  bool post(const CanFrame& frame) noexcept {
+    if (outbox.push(frame)) return true;
+    AtomicLinkCounters::add(counters.send_failed);
+    return false;
+  }
+
   bool send(const CanFrame& frame) noexcept {
     canfd_frame f{};
     f.can_id = frame.id;
@@ -274,7 +301,10 @@ struct SocketCanTransport::Impl {
     std::memcpy(f.data, frame.data, frame.len);
     const std::size_t mtu = as_fd ? CANFD_MTU : CAN_MTU;
     const ssize_t w = ::send(fd, &f, mtu, MSG_DONTWAIT | MSG_NOSIGNAL);
-    if (w == static_cast<ssize_t>(mtu)) return true;
+    if (w == static_cast<ssize_t>(mtu)) {
+      AtomicLinkCounters::add(counters.sent);
+      return true;
+    }
     if (w < 0 && errno == ENETDOWN) link_lost();
     return false;
   }
@@ -285,6 +315,7 @@ SocketCanTransport::~SocketCanTransport() = default;
 
 std::size_t SocketCanTransport::receive(std::span<CanFrame> out) noexcept { return impl_->receive(out); }
 bool SocketCanTransport::send(const CanFrame& frame) noexcept { return impl_->send(frame); }
+bool SocketCanTransport::post(const CanFrame& frame) noexcept { return impl_->post(frame); }
 LinkState SocketCanTransport::state() const noexcept { return impl_->state.load(std::memory_order_relaxed); }
 LinkCounters SocketCanTransport::counters() const noexcept { return impl_->counters.snapshot(); }
 const std::string& SocketCanTransport::interface_name() const noexcept { return impl_->options.interface; }

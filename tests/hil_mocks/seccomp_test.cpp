@@ -13,6 +13,7 @@
 #include <osteon/drivers/gpio.hpp>
 #include <osteon/drivers/hid.hpp>
 #include <osteon/drivers/socketcan.hpp>
+#include <osteon/firmware_bridge/cia406.hpp>
 #include <osteon/rt_core/clock.hpp>
 
 #include <gtest/gtest.h>
@@ -30,6 +31,7 @@
 #include <filesystem>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 namespace {
 using osteon::LinkState;
@@ -144,7 +146,8 @@ struct HidPair {
 
 class KernelQueues final : public osteon::TransportFactory {
  public:
-  int can_peer = -1;
+  int can_peer = -1;  // the last CAN transport's peer
+  std::vector<int> can_peers;  // every CAN transport's, in the config's order
   HidPair hid_pair;
   std::mutex gpio_mutex;
   std::vector<int> gpio_writes;
@@ -152,7 +155,7 @@ class KernelQueues final : public osteon::TransportFactory {
   int gpio_opens = 0;
 
   ~KernelQueues() override {
-    if (can_peer >= 0) ::close(can_peer);
+    for (int fd : can_peers) ::close(fd);
     std::lock_guard lk(hid_pair.mutex);
     if (hid_pair.peer >= 0) ::close(hid_pair.peer);
     for (int fd : gpio_writes) ::close(fd);
@@ -162,6 +165,7 @@ class KernelQueues final : public osteon::TransportFactory {
     if (::socketpair(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0, fds) != 0)
       return osteon::fail(osteon::ErrorKind::io, "socketpair");
     can_peer = fds[1];
+    can_peers.push_back(fds[1]);
     return std::unique_ptr<osteon::CanTransport>(osteon::SocketCanTransport::adopt(fds[0], o));
   }
   osteon::Result<std::unique_ptr<osteon::HidTransport>> hid(std::size_t, const osteon::HidOptions& o) override {
@@ -302,6 +306,66 @@ TEST(SeccompRealtimeThread, TheRealDriversReceivePathsMakeOnlyTheAllowedCallsThr
   EXPECT_GE(src[2]->counters().reconnects, 1u);  // GPIO chip reopened
   EXPECT_GT(src[2]->counters().received, 1000u);
   EXPECT_EQ(src[2]->state(), LinkState::up);
+}
+
+// CiA 406: the NMT "start remote node" commands (when the bus comes up, and when a node reboots)
+// are posted by the cycle and sent by the SocketCAN link thread: with the filter on the loop's
+// thread (which allows no send), they still reach the bus, and nothing is trapped.
+std::vector<std::array<std::uint8_t, 2>> nmt_commands_from(int peer, std::size_t want, std::chrono::milliseconds limit) {
+  std::vector<std::array<std::uint8_t, 2>> got;
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (got.size() < want && std::chrono::steady_clock::now() < end) {
+    can_frame f{};
+    const ssize_t n = ::recv(peer, &f, sizeof(f), MSG_DONTWAIT);
+    if (n == static_cast<ssize_t>(CAN_MTU)) {
+      if (f.can_id == 0x000 && f.len == 2) got.push_back({f.data[0], f.data[1]});
+      continue;
+    }
+    std::this_thread::sleep_for(2ms);
+  }
+  return got;
+}
+
+TEST(SeccompRealtimeThread, CiA406NmtCommandsLeaveThroughTheLinkThreadNotTheCycle) {
+  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
+  const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/cia406-mannequin.toml";
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  KernelQueues q;
+  auto pl = osteon::Pipeline::parse(text.str(), path.string(), path.parent_path(), &q);
+  ASSERT_TRUE(pl) << pl.error().message;
+  osteon::Pipeline& p = **pl;
+  const auto cal = calibration_file();
+  p.mannequin().calibration_file = cal;
+  Filtered f;
+  f.attach(p);
+  ASSERT_TRUE(p.start(loop_options()));
+  ASSERT_EQ(q.can_peers.size(), 2u);  // can0 (reference protocol), can1 (the CiA 406 nodes 5 and 6)
+  const int bus = q.can_peers[1];
+  // The bus is up at the first cycle: one start command per node.
+  const auto at_start = nmt_commands_from(bus, 2, 3000ms);
+  // Node 5 reboots: its boot-up heartbeat (0x705, state 0x00) makes the cycle post a start for it.
+  can_frame boot{};
+  boot.can_id = 0x705;
+  boot.len = 1;
+  boot.data[0] = 0x00;
+  ASSERT_EQ(::send(bus, &boot, CAN_MTU, MSG_DONTWAIT), static_cast<ssize_t>(CAN_MTU));
+  const auto after_boot = nmt_commands_from(bus, 1, 3000ms);
+  const auto stats = p.mannequin().sources[1]->stats_json();
+  p.stop();
+  std::filesystem::remove(cal);
+  EXPECT_TRUE(f.installed.load());
+  EXPECT_EQ(f.traps_at_stop.load(), 0u) << "the real-time thread made calls outside the allow-list: "
+                                        << sc::describe_trapped();
+  ASSERT_EQ(at_start.size(), 2u) << "no NMT start reached the bus when it came up";
+  EXPECT_EQ(at_start[0], (std::array<std::uint8_t, 2>{osteon::kNmtStart, 5}));
+  EXPECT_EQ(at_start[1], (std::array<std::uint8_t, 2>{osteon::kNmtStart, 6}));
+  ASSERT_EQ(after_boot.size(), 1u) << "no NMT start for the rebooted node";
+  EXPECT_EQ(after_boot[0], (std::array<std::uint8_t, 2>{osteon::kNmtStart, 5}));
+  EXPECT_GE(p.mannequin().sources[1]->counters().sent, 3u);
+  EXPECT_EQ(p.mannequin().sources[1]->counters().send_failed, 0u);
+  EXPECT_NE(stats.find("\"sent\":"), std::string::npos) << stats;
 }
 
 }  // namespace

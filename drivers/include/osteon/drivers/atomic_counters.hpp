@@ -17,6 +17,8 @@ struct AtomicLinkCounters {
   std::atomic<std::uint64_t> budget_stops{0};
   std::atomic<std::uint64_t> error_budget_stops{0};
   std::atomic<std::uint64_t> misordered{0};
+  std::atomic<std::uint64_t> sent{0};
+  std::atomic<std::uint64_t> send_failed{0};
 
   // noexcept, no allocation, lock-free
   static void add(std::atomic<std::uint64_t>& c, std::uint64_t n = 1) noexcept {
@@ -26,7 +28,8 @@ struct AtomicLinkCounters {
     return {received.load(std::memory_order_relaxed), dropped.load(std::memory_order_relaxed),
             errors.load(std::memory_order_relaxed), reconnects.load(std::memory_order_relaxed),
             budget_stops.load(std::memory_order_relaxed), error_budget_stops.load(std::memory_order_relaxed),
-            misordered.load(std::memory_order_relaxed)};
+            misordered.load(std::memory_order_relaxed), sent.load(std::memory_order_relaxed),
+            send_failed.load(std::memory_order_relaxed)};
   }
 };
 

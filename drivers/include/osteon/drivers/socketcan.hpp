@@ -71,6 +71,8 @@ class SocketCanTransport final : public CanTransport {
   std::size_t receive(std::span<CanFrame> out) noexcept override;
   // Non-blocking write of one classic frame (or FD frame when opened with fd and kCanFd is set).
   bool send(const CanFrame& frame) noexcept override;
+  // Queued for the link thread, which sends it within 10 ms (no send on the real-time thread).
+  bool post(const CanFrame& frame) noexcept override;
   [[nodiscard]] LinkState state() const noexcept override;
   [[nodiscard]] LinkCounters counters() const noexcept override;
 

@@ -65,6 +65,10 @@ struct LinkCounters {
   std::uint64_t error_budget_stops = 0;
   // GPIO: edges older than the last one handed out on their line (README, "GPIO edge order").
   std::uint64_t misordered = 0;
+  // Frames sent (CiA 406 NMT commands), and sends refused: the queue to the link thread full, or
+  // the kernel refused the frame (README, "Work budgets").
+  std::uint64_t sent = 0;
+  std::uint64_t send_failed = 0;
 };
 
 class CanTransport {
@@ -72,8 +76,12 @@ class CanTransport {
   virtual ~CanTransport() = default;
   virtual void advance(std::int64_t /*now_ns*/) noexcept {}
   virtual std::size_t receive(std::span<CanFrame> out) noexcept = 0;
-  // Queues one frame for sending; false if it could not be queued (never blocks).
+  // Sends one frame now, from the calling thread; false if it could not be sent (never blocks).
   virtual bool send(const CanFrame& frame) noexcept = 0;
+  // From the real-time thread: queues one frame for another thread to send (a real transport's
+  // link thread: no send system call on the cycle); false if the queue is full. Transports
+  // without a kernel underneath (the mocks) send at once.
+  virtual bool post(const CanFrame& frame) noexcept { return send(frame); }
   [[nodiscard]] virtual LinkState state() const noexcept = 0;
   [[nodiscard]] virtual LinkCounters counters() const noexcept = 0;
 };
