@@ -294,3 +294,44 @@ TEST(CanReceive, ErrorStatesFollowTheKernelsStateChangesNotTheTraffic) {
 }
 
 }  // namespace
+
+// ---- post(): the real-time thread's sends, made by the link thread (CiA 406 NMT commands) ----
+
+TEST(CanPost, PostedFramesAreSentByTheLinkThreadInOrderAndAFullQueueIsCounted) {
+  Pair p;
+  // 200 frames posted in bursts of 40 (the queue holds 64): all reach the peer, in order.
+  std::size_t posted = 0, got = 0;
+  for (std::uint32_t burst = 0; burst < 5; ++burst) {
+    for (std::uint32_t i = 0; i < 40; ++i) {
+      CanFrame f;
+      f.id = 0x000;
+      f.len = 2;
+      f.data[0] = 0x01;
+      f.data[1] = static_cast<std::uint8_t>(burst * 40 + i);
+      ASSERT_TRUE(p.t->post(f));
+      ++posted;
+    }
+    for (int k = 0; k < 2000 && got < posted; ++k) {  // bounded: 2 s per burst
+      can_frame r{};
+      const ssize_t n = ::recv(p.peer, &r, sizeof(r), MSG_DONTWAIT);
+      if (n == static_cast<ssize_t>(CAN_MTU)) {
+        ASSERT_EQ(r.data[1], static_cast<std::uint8_t>(got)) << "out of order";
+        ++got;
+        continue;
+      }
+      ::usleep(1000);
+    }
+  }
+  EXPECT_EQ(got, posted);
+  EXPECT_EQ(p.t->counters().sent, posted);
+  EXPECT_EQ(p.t->counters().send_failed, 0u);
+  // More than the queue holds at once: the rest is refused and counted, never blocks.
+  std::size_t refused = 0;
+  for (int i = 0; i < 1000; ++i) {
+    CanFrame f;
+    f.len = 1;
+    if (!p.t->post(f)) ++refused;
+  }
+  EXPECT_GT(refused, 0u);
+  EXPECT_GE(p.t->counters().send_failed, refused);
+}
