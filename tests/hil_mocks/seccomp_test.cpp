@@ -368,4 +368,25 @@ TEST(SeccompRealtimeThread, CiA406NmtCommandsLeaveThroughTheLinkThreadNotTheCycl
   EXPECT_NE(stats.find("\"sent\":"), std::string::npos) << stats;
 }
 
+// clock_nanosleep failing with something other than EINTR (a filter on the loop's thread makes
+// every sleep return EINVAL without sleeping): each failure is counted in sleep_errors, the
+// schedule re-anchors on the clock (so no overrun storm follows), and the loop goes on cycling.
+TEST(SeccompClockFault, AFailingClockNanosleepIsCountedReAnchoredAndTheLoopGoesOn) {
+  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
+  SimulatedPipeline b(Layout::can);
+  osteon::Pipeline& p = b.pipeline();
+  std::atomic<bool> installed{false};
+  ASSERT_TRUE(p.on_loop_thread([&] { installed.store(sc::install_failing_sleep_filter(EINVAL)); }));
+  constexpr std::uint64_t kCycles = 300;
+  ASSERT_TRUE(p.start(loop_options(), kCycles));
+  ASSERT_TRUE(p.wait(10'000));
+  p.stop();
+  ASSERT_TRUE(installed.load());
+  EXPECT_EQ(p.stats().cycles.load(), kCycles);
+  EXPECT_EQ(p.stats().sleep_errors.load(), kCycles) << "a failed sleep was not counted";
+  EXPECT_LE(p.stats().overruns.load(), 5u) << "the schedule was not re-anchored after the failed sleeps";
+  EXPECT_GT(p.stats().readings.load(), 0u);
+}
+
 }  // namespace
+

@@ -28,6 +28,10 @@ struct AllowedCall {
 // The SIGSYS handler is installed process-wide once.
 bool install_realtime_filter();
 
+// Installs, on the calling thread, a filter that allows every call but makes clock_nanosleep
+// (and clock_nanosleep_time64) fail with `error` (SECCOMP_RET_ERRNO: not executed).
+bool install_failing_sleep_filter(int error);
+
 // Calls the filter trapped since the process started, and their numbers (the first 64).
 [[nodiscard]] std::size_t trapped_count() noexcept;
 [[nodiscard]] std::vector<long> trapped_calls();
