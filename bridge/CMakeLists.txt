@@ -12,7 +12,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${PROJECT_SOURCE_DIR}/firmware_bridge/data/osteon-mannequin.dbc
   ${PROJECT_SOURCE_DIR}/firmware_bridge/data/osteon-mannequin-hid.toml)
 
-add_library(osteon_bridge src/bridge.cpp src/recording.cpp src/bench.cpp src/pipeline.cpp src/service_notify.cpp
+add_library(osteon_bridge src/bridge.cpp src/recording.cpp src/bench.cpp src/pipeline.cpp src/service_notify.cpp src/seccomp.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/reference_data.cpp)
 add_library(osteon::bridge ALIAS osteon_bridge)
 set_target_properties(osteon_bridge PROPERTIES EXPORT_NAME bridge OUTPUT_NAME osteon_bridge

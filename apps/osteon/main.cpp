@@ -265,6 +265,7 @@ struct RunArgs {
   std::string dds_default_id;  // the DDS output's mannequin id without --dds-id / mannequin_id
   std::string web;             // --web [ADDR:]PORT (over the config's [web] listen)
   bool test_stall_signal = false;  // --test-stall-signal
+  std::string seccomp;             // --seccomp-rt off|trap|kill (over the config's [loop] seccomp)
 };
 
 // --test-stall-signal (tests only: the board test's watchdog check): after SIGUSR2 the loop thread
@@ -326,6 +327,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   fmt::print(stderr, "osteon: {} bones, {} channels, {} joints; {} at {:.0f} Hz\n", m.model->bone_count,
              m.model->channel_count, m.model->joint_count, m.source, m.loop.rate_hz);
   for (const auto& s : m.sources) fmt::print(stderr, "osteon: source: {}\n", s->describe());
+  if (!a.seccomp.empty()) m.loop.seccomp = osteon::parse_seccomp_mode(a.seccomp).value_or(osteon::SeccompMode::off);
   StallSink stall;
   if (a.test_stall_signal) {
     std::signal(SIGUSR2, on_signal);
@@ -383,12 +385,24 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   auto snap = std::make_unique<osteon::CycleSnapshot>();
   const std::string ready_status = fmt::format("loop running at {:.0f} Hz", m.loop.rate_hz);
   bool stall_reported = false;
+  bool seccomp_reported = m.loop.seccomp == osteon::SeccompMode::off;
+  std::size_t seccomp_traps = osteon::seccomp_trapped_count();
   while (p->running()) {
     take_signals(sigfd);
     if (g_stop.load()) p->stop();
     pollfd pfd{sigfd, POLLIN, 0};
     (void)::poll(&pfd, 1, 100);  // 100 ms, or at once on a signal
     print_rt_log(p->log(), tty);
+    if (!seccomp_reported && (p->stats().seccomp_installed.load() || p->stats().seccomp_failed.load())) {
+      if (p->stats().seccomp_installed.load())
+        fmt::print(stderr, "osteon: seccomp: the allow-list is on the loop thread ({})\n", osteon::seccomp_mode_name(m.loop.seccomp));
+      seccomp_reported = true;  // (a failure is in the real-time log, printed above)
+    }
+    if (const std::size_t t = osteon::seccomp_trapped_count(); t != seccomp_traps) {
+      fmt::print(stderr, "{}osteon: seccomp: the loop thread made {} call(s) outside the allow-list, refused: {}\n",
+                 tty ? "\n" : "", t - seccomp_traps, osteon::describe_seccomp_trapped());
+      seccomp_traps = t;
+    }
     if (g_stall.load() && !stall_reported) {
       fmt::print(stderr, "osteon: SIGUSR2: the loop stalls now (--test-stall-signal)\n");
       stall_reported = true;
@@ -582,6 +596,14 @@ int main(int argc, char** argv) {
   add_dds_flags(run);
   add_record_flags(run);
   add_web_flag(run);
+  auto add_seccomp_flag = [&](CLI::App* sc) {
+    sc->add_option("--seccomp-rt", ra.seccomp,
+                   "system-call allow-list on the loop thread: off, trap (count and refuse others) or kill "
+                   "(over the config's [loop] seccomp; README, \"The real-time thread does only reads and the clock\")")
+        ->check(CLI::IsMember({"off", "trap", "kill"}));
+  };
+  add_seccomp_flag(run);
+  add_seccomp_flag(demo);
   std::string replay_dir;
   double replay_speed = 1.0;
   bool replay_afap = false;

@@ -867,6 +867,14 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
     m.loop.rate_hz = (*lp)["rate_hz"].value_or(1000.0);
     m.loop.priority = (*lp)["priority"].value_or(80);
     m.loop.cpu = (*lp)["cpu"].value_or(-1);
+    if (const toml::node* sn = lp->get("seccomp")) {
+      const auto mode = sn->value<std::string>();
+      const auto parsed = mode ? parse_seccomp_mode(*mode) : std::nullopt;
+      if (!parsed)
+        push(c.error(sn, "loop.seccomp", "must be \"off\", \"trap\" or \"kill\" (README, \"The real-time thread does only reads and the clock\")"));
+      else
+        m.loop.seccomp = *parsed;
+    }
     if (!(m.loop.rate_hz >= 1.0 && m.loop.rate_hz <= 20000.0)) push(c.error(lp->get("rate_hz"), "loop.rate_hz", "must be 1..20000"));
     if (m.loop.priority < 0 || m.loop.priority > 99) push(c.error(lp->get("priority"), "loop.priority", "must be 0..99"));
   }
@@ -1197,6 +1205,13 @@ std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<con
     events.push_back(Json{{"t_ns", e.t_ns}, {"source", e.source}, {"state", link_state_name(e.state)}});
   j["link_events"] = std::move(events);
   j["sleep_errors"] = stats.sleep_errors.load();  // (added fields go last: the order stays)
+  // The loop thread's allow-list (README, "The real-time thread does only reads and the clock").
+  Json trapped = Json::array();
+  for (long nr : seccomp_trapped_calls()) trapped.push_back(nr);
+  j["seccomp"] = Json{{"mode", seccomp_mode_name(m.loop.seccomp)},
+                      {"installed", stats.seccomp_installed.load()},
+                      {"traps", seccomp_trapped_count()},
+                      {"trapped_calls", std::move(trapped)}};
   return j.dump(1, ' ', false, Json::error_handler_t::replace) + "\n";  // (bytes that are not UTF-8: U+FFFD)
 }
 
@@ -1228,6 +1243,12 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
   m.snapshot->loop.rate_hz = o.rate_hz;  // (the cycle leaves it as it is)
   if (x.on_thread_start) x.on_thread_start();
+  if (o.seccomp != SeccompMode::off) {  // the last call of the set-up: from here on, the allow-list
+    const auto ok = install_realtime_seccomp(o.seccomp);
+    stats.seccomp_installed.store(ok.has_value(), std::memory_order_relaxed);
+    stats.seccomp_failed.store(!ok.has_value(), std::memory_order_relaxed);
+    if (!ok && x.log != nullptr) x.log->log(now_ns(), "seccomp filter not installed: {}", ok.error().message);
+  }
   if (ready != nullptr) ready->store(true, std::memory_order_release);
   std::array<Reading, 1024> readings{};
   std::array<LinkState, 64> link{};

@@ -129,6 +129,8 @@ TEST(SeccompRealtimeThread, ThePipelineOverMockTransportsMakesOnlyTheAllowedCall
   EXPECT_TRUE(f.installed.load()) << "the filter was not installed on the loop's thread";
   EXPECT_EQ(f.traps_at_stop.load(), 0u) << "the real-time thread made calls outside the allow-list: "
                                         << sc::describe_trapped();
+  EXPECT_EQ(sc::trapped_count(), 0u) << "the loop thread's end (after the last cycle) made calls outside the allow-list: "
+                                     << sc::describe_trapped();
   EXPECT_EQ(g_hup_on_rt.load(), 0) << "a signal handler ran on the real-time thread";
   EXPECT_GT(p.stats().cycles.load(), 300u);
   EXPECT_GT(p.stats().readings.load(), 1000u);
@@ -295,6 +297,8 @@ TEST(SeccompRealtimeThread, TheRealDriversReceivePathsMakeOnlyTheAllowedCallsThr
   EXPECT_TRUE(f.installed.load());
   EXPECT_EQ(f.traps_at_stop.load(), 0u) << "the real-time thread made calls outside the allow-list: "
                                         << sc::describe_trapped();
+  EXPECT_EQ(sc::trapped_count(), 0u) << "the loop thread's end (after the last cycle) made calls outside the allow-list: "
+                                     << sc::describe_trapped();
   EXPECT_EQ(g_hup_on_rt.load(), 0);
   const auto& src = p.mannequin().sources;
   EXPECT_GT(can_sent, 1000u);
@@ -358,6 +362,8 @@ TEST(SeccompRealtimeThread, CiA406NmtCommandsLeaveThroughTheLinkThreadNotTheCycl
   EXPECT_TRUE(f.installed.load());
   EXPECT_EQ(f.traps_at_stop.load(), 0u) << "the real-time thread made calls outside the allow-list: "
                                         << sc::describe_trapped();
+  EXPECT_EQ(sc::trapped_count(), 0u) << "the loop thread's end (after the last cycle) made calls outside the allow-list: "
+                                     << sc::describe_trapped();
   ASSERT_EQ(at_start.size(), 2u) << "no NMT start reached the bus when it came up";
   EXPECT_EQ(at_start[0], (std::array<std::uint8_t, 2>{osteon::kNmtStart, 5}));
   EXPECT_EQ(at_start[1], (std::array<std::uint8_t, 2>{osteon::kNmtStart, 6}));

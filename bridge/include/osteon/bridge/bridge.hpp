@@ -13,6 +13,7 @@
 
 #include <osteon/bridge/recording.hpp>
 #include <osteon/bridge/rt_log.hpp>
+#include <osteon/bridge/seccomp.hpp>
 #include <osteon/bridge/snapshot.hpp>
 
 #include <array>
@@ -114,6 +115,9 @@ struct LoopOptions {
   int priority = 80;  // SCHED_FIFO priority; 0: leave the scheduler alone
   int cpu = -1;       // CPU affinity; -1: any
   bool lock_memory = true;
+  // The system-call allow-list on the loop's thread (seccomp.hpp; `[loop] seccomp`, `--seccomp-rt`):
+  // installed after the thread's set-up, before its first cycle.
+  SeccompMode seccomp = SeccompMode::off;
 };
 
 // The DDS output (README, "DDS"; a build with OSTEON_WITH_DDS): `--dds` and its `--dds-*` flags,
@@ -304,6 +308,9 @@ struct LoopStats {
   // clock_nanosleep failures other than EINTR (the cycle re-anchors its schedule on the clock and
   // goes on; the first and every 1000th are logged).
   std::atomic<std::uint64_t> sleep_errors{0};
+  // The loop's seccomp filter (LoopOptions::seccomp): installed on its thread, or why not.
+  std::atomic<bool> seccomp_installed{false};
+  std::atomic<bool> seccomp_failed{false};
 };
 
 // Optional extras of a run: a recorder, the real-time log, raw sample buffers (the bench).
