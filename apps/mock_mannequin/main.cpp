@@ -172,6 +172,12 @@ struct Args {
   std::string config, log, wait_for, poses, stats;
   double can_down = -1, can_up = -1, hid_unplug = -1, hid_replug = -1;
   int gpio_glitches = 0;
+  // --can-error-storm N: at 1.0 s, N controller error frames (CAN_ERR_FLAG | CAN_ERR_CRTL, no
+  // state bit: they change no link state) back to back on the mannequin's bus, beside its frames.
+  int can_error_storm = 0;
+  // --hid-flood N: at 1.0 s, N copies of the report just sent, back to back (a device repeating
+  // itself: the same rolling counter), more than hidraw's queue holds.
+  int hid_flood = 0;
   // gpio-sim merges two edges of one line closer than its IRQ thread's latency (milliseconds
   // under emulation): pace the edges.
   int gpio_gap_us = 1000;
@@ -192,6 +198,8 @@ int drive(const Args& a) {
     std::unique_ptr<GpioSimChip> chip;
     std::unique_ptr<MockGpioLines> lines;  // the mannequin's view; its edges are applied to chip
     std::uint64_t sent = 0, refused = 0, edges = 0, glitches = 0;
+    std::uint64_t error_frames_sent = 0, error_frames_refused = 0;
+    std::uint64_t flood_sent = 0, flood_refused = 0;
     std::vector<std::uint64_t> index_pulses;  // per encoder
   };
   std::vector<Live> live;
@@ -255,6 +263,7 @@ int drive(const Args& a) {
   };
   bool can_down = false, can_up = false, hid_unplugged = false, hid_replugged = false;
   int glitches_done = 0;
+  bool error_storm_done = false, hid_flood_done = false;
   const auto period = static_cast<std::int64_t>(1e9 / kRateHz);
   for (std::int64_t next = t0;; next += period) {
     sleep_until(next);
@@ -274,6 +283,19 @@ int drive(const Args& a) {
     }
     for (auto& l : live) {
       const std::int64_t tm = now - t0;  // the motion's time
+      if (l.can && a.can_error_storm > 0 && !error_storm_done && t >= 1.0) {
+        error_storm_done = true;
+        CanFrame e;
+        e.id = 0x20000004u;  // CAN_ERR_FLAG | CAN_ERR_CRTL, data[1] = 0: an unspecified controller problem
+        e.len = 8;
+        for (int k = 0; k < a.can_error_storm; ++k) {
+          if (l.can->send(e))
+            ++l.error_frames_sent;
+          else
+            ++l.error_frames_refused;
+        }
+        event(fmt::format("can error storm: {} error frames sent, {} refused", l.error_frames_sent, l.error_frames_refused));
+      }
       if (l.can) {
         const std::size_t want = l.tp->fd ? 1 : (l.tp->channels.size() + 3) / 4;
         const std::size_t ok = l.m->emit_can(tm, *l.can, l.tp->fd);
@@ -296,6 +318,16 @@ int drive(const Args& a) {
             ++l.sent;
           else
             ++l.refused;
+          if (a.hid_flood > 0 && !hid_flood_done && t >= 1.0) {
+            hid_flood_done = true;
+            for (int k = 0; k < a.hid_flood; ++k) {
+              if (l.uhid->send(r))
+                ++l.flood_sent;
+              else
+                ++l.flood_refused;
+            }
+            event(fmt::format("hid flood: {} copies of the last report sent, {} refused", l.flood_sent, l.flood_refused));
+          }
         }
       } else if (l.chip) {
         l.m->emit_gpio(tm, *l.lines);
@@ -327,6 +359,14 @@ int drive(const Args& a) {
   log["transports"] = nlohmann::json::array();
   for (auto& l : live) {
     nlohmann::json t{{"kind", l.tp->kind}, {"sent", l.sent}, {"refused", l.refused}};
+    if (l.uhid && a.hid_flood > 0) {
+      t["flood_sent"] = l.flood_sent;
+      t["flood_refused"] = l.flood_refused;
+    }
+    if (l.can && a.can_error_storm > 0) {
+      t["error_frames_sent"] = l.error_frames_sent;
+      t["error_frames_refused"] = l.error_frames_refused;
+    }
     if (l.chip) {
       t["edges"] = l.edges;
       t["index_pulses"] = l.index_pulses;
@@ -531,11 +571,31 @@ int verify(const Args& a) {
       const auto decoded = c["decoded"].get<std::uint64_t>();
       const auto corrupted = c["corrupted"].get<std::uint64_t>();
       const auto skipped = c["skipped"].get<std::uint64_t>();
-      check(fmt::format("can{}-frames", i), !a.expect_fault ? decoded == sent && skipped == 0 && corrupted == 0 : corrupted == 0,
+      const auto dropped = c["dropped"].get<std::uint64_t>();
+      // Under a storm the kernel may drop (SO_RXQ_OVFL): every frame of the mannequin's is then
+      // decoded, or its loss counted (dropped by the kernel, seen as a counter skip).
+      const bool storm = lt.contains("error_frames_sent");
+      const bool all = decoded == sent && skipped == 0 && corrupted == 0;
+      const bool counted = storm && decoded < sent && corrupted == 0 && dropped >= sent - decoded && skipped <= sent - decoded;
+      check(fmt::format("can{}-frames", i), !a.expect_fault ? all || counted : corrupted == 0,
             fmt::format("mannequin sent {} ({} refused while down), osteon decoded {}; {} other frames ignored, {} skipped, "
                         "{} corrupted, {} dropped by the kernel",
                         sent, lt["refused"].get<std::uint64_t>(), decoded, c["unknown_id"].get<std::uint64_t>(), skipped,
-                        corrupted, c["dropped"].get<std::uint64_t>()));
+                        corrupted, dropped));
+      if (storm) {
+        // The storm's error frames were read (each counted) or dropped by the kernel (counted),
+        // and the receive stopped at its error-frame budget instead of draining the queue.
+        const auto sent_err = lt["error_frames_sent"].get<std::uint64_t>();
+        const auto errors = c["errors"].get<std::uint64_t>();
+        const auto stops = c["error_budget_stops"].get<std::uint64_t>();
+        const auto budget = c["budget"]["max_error_frames"].get<std::uint64_t>();
+        check(fmt::format("can{}-error-storm", i), sent_err > budget && errors + dropped >= sent_err && stops >= 1,
+              fmt::format("{} error frames sent ({} refused by the bus); osteon counted {} errors, the kernel dropped {}; "
+                          "{} receives stopped at the error budget of {}",
+                          sent_err, lt["error_frames_refused"].get<std::uint64_t>(), errors, dropped, stops, budget));
+        fmt::print("HIL-INFO can{}-frame-budget {} receives stopped at the frame budget of {} (two cangen filling the bus beside the mannequin)\n",
+                   i, c["budget_stops"].get<std::uint64_t>(), c["budget"]["max_frames"].get<std::uint64_t>());
+      }
     } else if (tp.kind == "hid") {
       const auto sent = lt["sent"].get<std::uint64_t>();
       const auto decoded = c["decoded"].get<std::uint64_t>();
@@ -543,6 +603,18 @@ int verify(const Args& a) {
             fmt::format("mannequin sent {}, osteon decoded {}, {} reconnects, {} skipped, {} corrupted", sent, decoded,
                         c["reconnects"].get<std::uint64_t>(), c["skipped"].get<std::uint64_t>(),
                         c["corrupted"].get<std::uint64_t>()));
+      if (lt.contains("flood_sent")) {
+        // The flood's copies: each one read is a repeat (never decoded as a new reading; hidraw
+        // drops what its queue cannot hold), and the receives stopped at the report budget.
+        const auto flood = lt["flood_sent"].get<std::uint64_t>();
+        const auto repeated = c["repeated"].get<std::uint64_t>();
+        const auto stops = c["budget_stops"].get<std::uint64_t>();
+        const auto budget = c["budget"]["max_reports"].get<std::uint64_t>();
+        check(fmt::format("hid{}-flood", i), flood > budget && repeated >= budget && repeated <= flood && stops >= 1,
+              fmt::format("{} copies sent; osteon read {} as repeats ({} dropped by hidraw's queue, uncounted by the "
+                          "kernel); {} receives stopped at the report budget of {}",
+                          flood, repeated, flood - std::min(flood, repeated), stops, budget));
+      }
     } else {
       const auto& enc = c["encoders"];
       for (std::size_t j = 0; j < tp.encoders.size() && j < enc.size(); ++j) {
@@ -689,6 +761,8 @@ int main(int argc, char** argv) {
     else if (o == "--hid-unplug-at") a.hid_unplug = std::atof(next().c_str());
     else if (o == "--hid-replug-at") a.hid_replug = std::atof(next().c_str());
     else if (o == "--gpio-glitches") a.gpio_glitches = std::atoi(next().c_str());
+    else if (o == "--can-error-storm") a.can_error_storm = std::atoi(next().c_str());
+    else if (o == "--hid-flood") a.hid_flood = std::atoi(next().c_str());
     else if (o == "--gpio-gap-us") a.gpio_gap_us = std::atoi(next().c_str());
     else if (o == "--hold") kHoldS = std::atof(next().c_str());
     else if (o == "--expect-fault") a.expect_fault = true;

@@ -5,7 +5,7 @@
 set(_hil ${CMAKE_CURRENT_SOURCE_DIR}/run-hil)
 add_test(NAME hil.image COMMAND ${_hil} image ${PROJECT_BINARY_DIR})
 set_tests_properties(hil.image PROPERTIES LABELS hil FIXTURES_SETUP hil_image TIMEOUT 1800)
-foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
+foreach(scenario can can-fd can-link can-storm hid hid-storm hid-replug gpio mixed drivers)
   add_test(NAME hil.${scenario} COMMAND ${_hil} boot ${PROJECT_BINARY_DIR} ${scenario})
   set_tests_properties(hil.${scenario} PROPERTIES LABELS hil FIXTURES_REQUIRED hil_image TIMEOUT 150
     RESOURCE_LOCK hil_vm)
@@ -20,7 +20,7 @@ set(OSTEON_CROSS_AARCH64_DIR "${PROJECT_SOURCE_DIR}/build/cross-aarch64" CACHE P
   "The cross-aarch64 build (osteon, osteon-mock-mannequin, osteon_drivers_tests and the arm64 package) the arm64 HIL and board tests use")
 add_test(NAME hil-arm64.image COMMAND ${_hil} --arch arm64 image ${OSTEON_CROSS_AARCH64_DIR})
 set_tests_properties(hil-arm64.image PROPERTIES LABELS hil-arm64 FIXTURES_SETUP hil_arm64_image TIMEOUT 1800)
-foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
+foreach(scenario can can-fd can-link can-storm hid hid-storm hid-replug gpio mixed drivers)
   add_test(NAME hil-arm64.${scenario} COMMAND ${_hil} --arch arm64 boot ${OSTEON_CROSS_AARCH64_DIR} ${scenario})
   set_tests_properties(hil-arm64.${scenario} PROPERTIES LABELS hil-arm64 FIXTURES_REQUIRED hil_arm64_image TIMEOUT 200
     RESOURCE_LOCK hil_vm)
