@@ -25,3 +25,11 @@ foreach(scenario can can-fd can-link hid hid-replug gpio mixed drivers)
   set_tests_properties(hil-arm64.${scenario} PROPERTIES LABELS hil-arm64 FIXTURES_REQUIRED hil_arm64_image TIMEOUT 200
     RESOURCE_LOCK hil_vm)
 endforeach()
+
+# The arm64 package on a booted board (label board-arm64): the cross-aarch64 build's
+# osteon_<v>_arm64.deb (.ci/package cross-aarch64) installed with dpkg -i into a cached arm64
+# Debian root with systemd (fetch-root-arm64; built on the first run, which the TIMEOUT covers),
+# booted on Debian's arm64 kernel under qemu-system-aarch64, `systemctl enable --now osteon` and
+# the checks from inside (board-test.sh); the verdict from the serial console (run-board).
+add_test(NAME board-arm64.systemd COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-board ${OSTEON_CROSS_AARCH64_DIR})
+set_tests_properties(board-arm64.systemd PROPERTIES LABELS board-arm64 TIMEOUT 1800 RESOURCE_LOCK hil_vm)
