@@ -100,11 +100,15 @@ check poses "$1 pose lines in 1 s to the local reader, the mock sent $2 CAN fram
   sh -c "[ $1 -gt 50 ] && [ $2 -gt 50 ] && awk -v k='$k0' 'BEGIN { exit !(k != \"\" && k <= 0.2) }'"
 # Reload: a new calibration, 10 degrees on the knee; the loop keeps running (same pid).
 cp $B/calibration-b.toml /etc/osteon/calibration.toml.new && mv /etc/osteon/calibration.toml.new /etc/osteon/calibration.toml
+t=$(up)
 systemctl reload osteon
 wait_for 10 knee_near 10 0.2
 k1=$(knee)
-reloaded() { knee_near 10 0.2 && [ "$(prop MainPID)" = "$pid" ] && journalctl -u osteon -o cat | grep -q "SIGHUP: calibration reloaded"; }
-check reload "knee_l $k0 -> $k1 deg after systemctl reload (new zero: 10 deg), pid $pid -> $(prop MainPID), status '$(prop StatusText)'" \
+tr=$(awk -v a="$t" -v b="$(up)" 'BEGIN{print b - a}')
+pid_now=$(prop MainPID)
+status=$(prop StatusText)   # osteon's READY=1 after the reload: STATUS=calibration reloaded
+reloaded() { near "$k1" 10 0.2 && [ "$pid_now" = "$pid" ] && [ "$status" = "calibration reloaded" ]; }
+check reload "knee_l $k0 -> $k1 deg ${tr} s after systemctl reload (new zero: 10 deg), pid $pid -> $pid_now, status '$status'" \
   reloaded
 errs=$(journalctl -u osteon -p err -o cat | wc -l)
 check journal-no-err "$errs messages at err or worse about osteon so far" test "$errs" = 0
@@ -114,11 +118,22 @@ check journal-no-err "$errs messages at err or worse about osteon so far" test "
 restarts=$(prop NRestarts)
 t=$(up)
 kill -USR2 "$pid"
-wait_for 40 sh -c "p=\$(systemctl show -p MainPID --value osteon); [ \"\$p\" != 0 ] && [ \"\$p\" != $pid ] && [ \"\$(systemctl is-active osteon)\" = active ]"
+# Restarted: active again with another main pid (one systemctl per poll: each costs under TCG).
+restarted() {
+  s=$(systemctl show -p MainPID -p ActiveState osteon)
+  case "$s" in *ActiveState=active*) ;; *) return 1 ;; esac
+  p=${s#*MainPID=}
+  p=${p%%[!0-9]*}
+  [ -n "$p" ] && [ "$p" != 0 ] && [ "$p" != "$pid" ]
+}
+wait_for 40 restarted
+t2=$(up)
 pid2=$(prop MainPID)
+restarts2=$(prop NRestarts)
+active2=$(systemctl is-active osteon)
 wd=$(journalctl -u osteon -o cat | grep -c 'Watchdog timeout')
-check watchdog-restart "loop stalled at $t s; 'Watchdog timeout' x$wd; restarts $restarts -> $(prop NRestarts); pid $pid -> $pid2, $(systemctl is-active osteon) at $(up) s" \
-  sh -c "[ $wd -ge 1 ] && [ $(prop NRestarts) -gt $restarts ] && [ $pid2 != $pid ] && [ $pid2 != 0 ]"
+check watchdog-restart "loop stalled at $t s; 'Watchdog timeout' x$wd; restarts $restarts -> $restarts2; pid $pid -> $pid2, $active2 at $t2 s" \
+  sh -c "[ $wd -ge 1 ] && [ $restarts2 -gt $restarts ] && [ $pid2 != $pid ] && [ $pid2 != 0 ] && [ $active2 = active ]"
 wait_for 10 test -s /var/lib/osteon/poses.jsonl
 set -- $(pose_rate)
 check poses-after-restart "$1 pose lines in 1 s, $2 CAN frames from the mock" test "$1" -gt 50
