@@ -161,6 +161,7 @@ std::size_t seccomp_trapped_count() noexcept { return g_trapped.load(std::memory
 std::vector<long> seccomp_trapped_calls() {
   std::vector<long> v;
   const std::size_t n = std::min(seccomp_trapped_count(), g_calls.size());
+  v.reserve(n);
   for (std::size_t i = 0; i < n; ++i) v.push_back(g_calls[i].load(std::memory_order_relaxed));
   return v;
 }
