@@ -197,6 +197,37 @@ TEST(Config, ThreeErrorsGiveThreeErrorsInOneRunWithTheirLocationAsFields) {
   for (const Error& e : rep.errors) EXPECT_NE(e.message.find(p.string()), std::string::npos) << e.message;
 }
 
+TEST(Config, LoopSeccompTakesTheThreeModesAndNamesTheLineOfAnyOther) {
+  TempDir dir;
+  std::ifstream in(std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/demo-mannequin.toml");
+  const std::string demo{std::istreambuf_iterator<char>(in), {}};
+  const std::string anchor = "priority = 80\n";  // line 12, in [loop]
+  ASSERT_NE(demo.find(anchor), std::string::npos);
+  auto with = [&](std::string_view value) {
+    std::string t = demo;
+    t.replace(t.find(anchor), anchor.size(), anchor + "seccomp = " + std::string(value) + "\n");
+    return t;
+  };
+  for (const auto& [text, mode] : {std::pair{"off", osteon::SeccompMode::off}, std::pair{"trap", osteon::SeccompMode::trap},
+                                   std::pair{"kill", osteon::SeccompMode::kill}}) {
+    const auto p = dir.write(std::string("ok-") + text + ".toml", with(std::string("\"") + text + "\""));
+    ConfigReport rep;
+    auto m = load(p, rep);
+    ASSERT_TRUE(m) << m.error().message;
+    EXPECT_EQ(m->loop.seccomp, mode) << text;
+  }
+  for (const char* bad : {"\"strict\"", "1"}) {
+    const auto p = dir.write("bad.toml", with(bad));
+    ConfigReport rep;
+    auto m = load(p, rep);
+    ASSERT_FALSE(m) << bad;
+    ASSERT_EQ(rep.errors.size(), 1u) << m.error().message;
+    EXPECT_EQ(rep.errors[0].key, "loop.seccomp");
+    EXPECT_EQ(rep.errors[0].line, 13u);
+    EXPECT_NE(rep.errors[0].message.find("\"trap\""), std::string::npos) << rep.errors[0].message;
+  }
+}
+
 TEST(Config, AnErrorInsideAnIncludedRigNamesThatFile) {
   TempDir dir;
   const auto rig = dir.write("rig.toml",

@@ -182,7 +182,11 @@ TEST(PipelineStats, ATransportNameWithAQuoteAndABackslashParsesBack) {
   const auto ordered = nlohmann::ordered_json::parse(json);
   for (auto it = ordered.begin(); it != ordered.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"cycles", "overruns", "readings", "stale_channels", "faulted_channels",
-                                            "backward_readings", "sources", "link_events", "sleep_errors"}));
+                                            "backward_readings", "sources", "link_events", "sleep_errors", "seccomp"}));
+  // The loop thread's allow-list: off unless asked for (LoopOptions::seccomp, [loop] seccomp).
+  EXPECT_EQ(j.at("seccomp").at("mode").get<std::string>(), "off");
+  EXPECT_FALSE(j["seccomp"].at("installed").get<bool>());
+  EXPECT_TRUE(j["seccomp"].at("trapped_calls").is_array());
 }
 
 // An embedder's Source: its describe() and stats_json() are its own text.
