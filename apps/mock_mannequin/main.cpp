@@ -673,32 +673,39 @@ int verify(const Args& a) {
     }
     int stale_run = 0, held_bad = 0, held_checked = 0;
     std::string first_bad;
-    std::size_t last_good = 0;
     bool recovered = false;
     double recovery_lines_s = 0.0;
+    // A bone's world pose is held while it and every ancestor are flagged stale (a fresh, moving
+    // parent moves a held child): compared with the bone's pose in the last line before that run
+    // (whatever that line was: a held segment or the motion between two).
+    std::vector<std::size_t> ref(model.bone_count, first);
+    std::vector<std::uint8_t> chain(model.bone_count, 0);
     for (std::size_t i = first; i < last && !recovered; ++i) {
-      if (cls[i] >= 0 && stale_run == 0) last_good = i;
+      for (std::size_t b = 0; b < model.bone_count; ++b) {  // parents come before their children
+        const int p = model.parent[b];
+        chain[b] = stale_of[i][b] && (p < 0 || chain[static_cast<std::size_t>(p)]);
+      }
       if (cls[i] == -2) {
         ++stale_run;
-        for (std::size_t b = 0; b < model.bone_count; ++b)
-          if (holds[b] && stale_of[i][b]) {  // a stale bone (others may be fresh again)
-            ++held_checked;
-            if (quat_angle(rot[i][b], rot[last_good][b]) > tol) {
-              if (held_bad++ == 0)
-                first_bad = fmt::format("; first: {} at t {:.3f} s moved {:.5f} rad from t {:.3f} s", model.bone_names[b],
-                                        tline[i], quat_angle(rot[i][b], rot[last_good][b]), tline[last_good]);
-            }
-          }
+        for (std::size_t b = 0; b < model.bone_count; ++b) {
+          if (!holds[b] || !chain[b] || ref[b] == i) continue;
+          ++held_checked;
+          if (quat_angle(rot[i][b], rot[ref[b]][b]) > tol && held_bad++ == 0)
+            first_bad = fmt::format("; first: {} at t {:.3f} s moved {:.5f} rad from t {:.3f} s", model.bone_names[b],
+                                    tline[i], quat_angle(rot[i][b], rot[ref[b]][b]), tline[ref[b]]);
+        }
       } else if (stale_run > 0 && cls[i] >= 0 && !recovered) {
         recovered = true;
         std::size_t s = i;
         while (s > 0 && cls[s - 1] != -2) --s;
         recovery_lines_s = tline[i] - tline[s > 0 ? s - 1 : 0];
       }
+      for (std::size_t b = 0; b < model.bone_count; ++b)
+        if (!chain[b]) ref[b] = i;  // not held here: the next held run starts from this pose
     }
     check("stale-during-fault", stale_run > 0, fmt::format("{} pose lines flagged stale during the fault", stale_run));
     check("stale-held-per-policy", held_checked > 0 && held_bad == 0,
-          fmt::format("{} of {} (line, stale hold-policy bone) pairs moved away from the last good pose{}", held_bad,
+          fmt::format("{} of {} (line, held bone: it and its ancestors stale, hold policy) pairs moved away from its pose before the fault{}", held_bad,
                       held_checked, first_bad));
     check("recovered", recovered, fmt::format("poses matched the motion again {:.1f} ms after the last stale line (measured under emulation)",
                                               recovery_lines_s * 1e3));
