@@ -4,7 +4,8 @@
 # servers it talks to run in a network namespace this test creates (unshare -n, only lo up):
 # nothing leaves the machine, and chromium's background connections have nowhere to go.
 #   cmake -DOSTEON=... -DFIXTURE=... -DSCRIPT=browser_test.mjs -DWORK_DIR=... [-DNPM_CACHE=...] -P run_browser_tests.cmake
-set(version 1.64.1)
+# The newest that runs on Debian 12's nodejs (18): 1.62 and later need node 20.
+set(version 1.61.1)
 if(NOT NPM_CACHE)
   if(DEFINED ENV{HOME})
     set(NPM_CACHE "$ENV{HOME}/.cache/osteon-npm/browser")
