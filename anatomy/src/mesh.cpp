@@ -160,6 +160,10 @@ Result<void> check_ply_header(const std::filesystem::path& path) {
   while (std::getline(lines, line)) {
     ++n;
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    // (assimp hangs on a header line with a control character in it, such as "end_header\v"
+    // followed by the body: found by the fuzzer) Tabs are whitespace; nothing else below 0x20.
+    for (const char ch : line)
+      if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t') return bad(n, "a control character in a header line");
     std::istringstream ls(line);
     std::string kw;
     ls >> kw;
@@ -198,6 +202,8 @@ Result<void> check_ply_header(const std::filesystem::path& path) {
         elem_bytes += binary ? static_cast<std::uint64_t>(type_size(t)) : 2;
       }
     } else if (kw == "end_header") {
+      std::string rest;
+      if (ls >> rest) return bad(n, "end_header must be alone on its line");
       ended = true;
       break;
     } else {

@@ -576,7 +576,9 @@ int verify(const Args& a) {
       // decoded, or its loss counted (dropped by the kernel, seen as a counter skip).
       const bool storm = lt.contains("error_frames_sent");
       const bool all = decoded == sent && skipped == 0 && corrupted == 0;
-      const bool counted = storm && decoded < sent && corrupted == 0 && dropped >= sent - decoded && skipped <= sent - decoded;
+      // (dropped counts the floods' frames too: the decoder must also have seen a gap.)
+      const bool counted = storm && decoded < sent && corrupted == 0 && dropped >= sent - decoded && skipped >= 1 &&
+                           skipped <= sent - decoded;
       check(fmt::format("can{}-frames", i), !a.expect_fault ? all || counted : corrupted == 0,
             fmt::format("mannequin sent {} ({} refused while down), osteon decoded {}; {} other frames ignored, {} skipped, "
                         "{} corrupted, {} dropped by the kernel",
@@ -599,7 +601,12 @@ int verify(const Args& a) {
     } else if (tp.kind == "hid") {
       const auto sent = lt["sent"].get<std::uint64_t>();
       const auto decoded = c["decoded"].get<std::uint64_t>();
-      check(fmt::format("hid{}-reports", i), !a.expect_fault ? decoded == sent : decoded > 0 && c["corrupted"] == 0,
+      // After a flood, hidraw's full queue may drop a real report too (uncounted by the kernel):
+      // then the decoder saw its counter skip.
+      const bool flooded = lt.contains("flood_sent");
+      const auto hid_skipped = c["skipped"].get<std::uint64_t>();
+      const bool hid_all = decoded == sent || (flooded && decoded < sent && decoded + hid_skipped >= sent);
+      check(fmt::format("hid{}-reports", i), !a.expect_fault ? hid_all : decoded > 0 && c["corrupted"] == 0,
             fmt::format("mannequin sent {}, osteon decoded {}, {} reconnects, {} skipped, {} corrupted", sent, decoded,
                         c["reconnects"].get<std::uint64_t>(), c["skipped"].get<std::uint64_t>(),
                         c["corrupted"].get<std::uint64_t>()));
@@ -683,7 +690,8 @@ int verify(const Args& a) {
     for (std::size_t i = first; i < last && !recovered; ++i) {
       for (std::size_t b = 0; b < model.bone_count; ++b) {  // parents come before their children
         const int p = model.parent[b];
-        chain[b] = stale_of[i][b] && (p < 0 || chain[static_cast<std::size_t>(p)]);
+        const bool own = model.joint_of_bone[b] < 0 || stale_of[i][b];  // a bone without a joint follows its parent
+        chain[b] = own && (p < 0 || chain[static_cast<std::size_t>(p)]);
       }
       if (cls[i] == -2) {
         ++stale_run;

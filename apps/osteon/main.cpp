@@ -386,6 +386,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
   const std::string ready_status = fmt::format("loop running at {:.0f} Hz", m.loop.rate_hz);
   bool stall_reported = false;
   bool seccomp_reported = m.loop.seccomp == osteon::SeccompMode::off;
+  bool seccomp_fatal = false;
   std::size_t seccomp_traps = osteon::seccomp_trapped_count();
   while (p->running()) {
     take_signals(sigfd);
@@ -396,7 +397,14 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
     if (!seccomp_reported && (p->stats().seccomp_installed.load() || p->stats().seccomp_failed.load())) {
       if (p->stats().seccomp_installed.load())
         fmt::print(stderr, "osteon: seccomp: the allow-list is on the loop thread ({})\n", osteon::seccomp_mode_name(m.loop.seccomp));
-      seccomp_reported = true;  // (a failure is in the real-time log, printed above)
+      else if (m.loop.seccomp == osteon::SeccompMode::kill) {
+        // Asked for the filter that kills: never run unfiltered instead (the reason is in the
+        // real-time log, printed above).
+        fmt::print(stderr, "osteon: seccomp kill: the filter could not be installed on the loop thread: stopping\n");
+        seccomp_fatal = true;
+        p->stop();
+      }
+      seccomp_reported = true;  // (trap: the failure is in the real-time log, printed above; the loop goes on)
     }
     if (const std::size_t t = osteon::seccomp_trapped_count(); t != seccomp_traps) {
       fmt::print(stderr, "{}osteon: seccomp: the loop thread made {} call(s) outside the allow-list, refused: {}\n",
@@ -481,7 +489,7 @@ int run_mannequin(std::unique_ptr<osteon::Pipeline> p, const RunArgs& a) {
                  model.bone_names[b], bp.position.x, bp.position.y, bp.position.z, bp.orientation.w, bp.orientation.x,
                  bp.orientation.y, bp.orientation.z, bp.flags ? " (flags)" : "");
   }
-  return 0;
+  return seccomp_fatal ? 1 : 0;
 }
 
 int run_replay_cmd(const std::string& dir, const std::string& config, double speed, const RunArgs& a, bool strict) {

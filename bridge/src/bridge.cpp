@@ -261,9 +261,9 @@ class Cia406Source final : public Source {
   RecordedTransport stream() const override { return {StreamKind::can, interface_}; }
   std::string stats_json() const override {
     Json j = link_json("cia406", t_->counters());
-    j["sent"] = t_->counters().sent;  // NMT commands, sent by the link thread
-    j["send_failed"] = t_->counters().send_failed;
     add_budget(j, t_->counters(), Json{{"max_frames", budget_.frames}, {"max_error_frames", budget_.error_frames}});
+    j["sent"] = t_->counters().sent;  // NMT commands, sent by the link thread (added fields go last)
+    j["send_failed"] = t_->counters().send_failed;
     return j.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 
@@ -1208,7 +1208,7 @@ std::string stats_json(const Mannequin& m, const LoopStats& stats, std::span<con
   // The loop thread's allow-list (README, "The real-time thread does only reads and the clock").
   Json trapped = Json::array();
   for (long nr : seccomp_trapped_calls()) trapped.push_back(nr);
-  j["seccomp"] = Json{{"mode", seccomp_mode_name(m.loop.seccomp)},
+  j["seccomp"] = Json{{"mode", seccomp_mode_name(stats.seccomp_mode.load())},
                       {"installed", stats.seccomp_installed.load()},
                       {"traps", seccomp_trapped_count()},
                       {"trapped_calls", std::move(trapped)}};
@@ -1243,6 +1243,7 @@ std::vector<std::string> run_loop(Mannequin& m, PoseState& st, const LoopOptions
   for (const auto& w : warnings) fmt::print(stderr, "osteon: warning: {}\n", w);  // before the cycle starts
   m.snapshot->loop.rate_hz = o.rate_hz;  // (the cycle leaves it as it is)
   if (x.on_thread_start) x.on_thread_start();
+  stats.seccomp_mode.store(o.seccomp, std::memory_order_relaxed);
   if (o.seccomp != SeccompMode::off) {  // the last call of the set-up: from here on, the allow-list
     const auto ok = install_realtime_seccomp(o.seccomp);
     stats.seccomp_installed.store(ok.has_value(), std::memory_order_relaxed);

@@ -35,8 +35,15 @@ constexpr std::uint32_t kAuditArch = AUDIT_ARCH_ARM;
 std::atomic<std::size_t> g_trapped{0};
 std::array<std::atomic<long>, 64> g_calls{};
 
-// Async-signal-safe: two relaxed atomics and the register that carries the call's result.
+// si_code of a SIGSYS that a seccomp filter raised (SYS_SECCOMP, asm-generic/siginfo.h).
+constexpr int kSysSeccomp = 1;
+// The most BPF instructions the program takes: 5 fixed, 2 per allowed call.
+constexpr std::size_t kMaxProgram = 96;
+
+// Async-signal-safe: two relaxed atomics and the register that carries the call's result. Only a
+// SIGSYS from the filter: one sent with kill() or sigqueue() is left alone (no register touched).
 extern "C" void osteon_on_sigsys(int /*sig*/, siginfo_t* info, void* context) {
+  if (info == nullptr || info->si_code != kSysSeccomp) return;
   const std::size_t k = g_trapped.fetch_add(1, std::memory_order_relaxed);
   if (k < g_calls.size()) g_calls[k].store(info->si_syscall, std::memory_order_relaxed);
   // The call was not executed: make it return -ENOSYS, as SECCOMP_RET_ERRNO would.
@@ -119,8 +126,16 @@ std::vector<AllowedSyscall> realtime_allow_list() {
   OSTEON_ALLOW(sigreturn);
 #endif
   // The thread's end (glibc 2.36's start_thread: all signals blocked before the thread's resources
-  // go, the unused stack is given back, then exit).
+  // go, the unused stack is given back, then exit). Freeing the thread's state may wait on
+  // glibc's own locks (the malloc arena, the stack list) when another thread holds them: futex.
+  // The cycle itself takes no lock (an uncontended lock would make no call anyway).
   OSTEON_ALLOW(rt_sigprocmask);
+#ifdef SYS_futex
+  OSTEON_ALLOW(futex);
+#endif
+#ifdef SYS_futex_time64
+  OSTEON_ALLOW(futex_time64);
+#endif
   OSTEON_ALLOW(madvise);
   OSTEON_ALLOW(exit);
 #undef OSTEON_ALLOW
@@ -129,25 +144,28 @@ std::vector<AllowedSyscall> realtime_allow_list() {
 
 Result<void> install_realtime_seccomp(SeccompMode mode) {
   if (mode == SeccompMode::off) return {};
-  std::vector<sock_filter> prog;
+  // The program on this thread's stack: nothing is freed on the thread once the filter is on.
+  std::array<sock_filter, kMaxProgram> prog{};
+  std::size_t n = 0;
   try {
-    const auto allowed = realtime_allow_list();
-    prog.reserve(allowed.size() * 2 + 6);
+    const auto allowed = realtime_allow_list();  // (freed before the filter is installed)
+    if (allowed.size() * 2 + 5 > prog.size())
+      return fail(ErrorKind::internal, fmt::format("seccomp: {} calls do not fit the program", allowed.size()));
     // Wrong architecture (a 32-bit call from a 64-bit process): kill, never guess numbers.
-    prog.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, arch)));
-    prog.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, kAuditArch, 1, 0));
-    prog.push_back(BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_KILL_PROCESS));
-    prog.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, nr)));
+    prog[n++] = BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, arch));
+    prog[n++] = BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, kAuditArch, 1, 0);
+    prog[n++] = BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_KILL_PROCESS);
+    prog[n++] = BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, nr));
     for (const AllowedSyscall& c : allowed) {
-      prog.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, static_cast<std::uint32_t>(c.nr), 0, 1));
-      prog.push_back(BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_ALLOW));
+      prog[n++] = BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, static_cast<std::uint32_t>(c.nr), 0, 1);
+      prog[n++] = BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_ALLOW);
     }
-    prog.push_back(BPF_STMT(BPF_RET | BPF_K, mode == SeccompMode::kill ? SECCOMP_RET_KILL_PROCESS : SECCOMP_RET_TRAP));
+    prog[n++] = BPF_STMT(BPF_RET | BPF_K, mode == SeccompMode::kill ? SECCOMP_RET_KILL_PROCESS : SECCOMP_RET_TRAP);
   } catch (const std::exception& e) {
     return fail(ErrorKind::internal, fmt::format("seccomp: {}", e.what()));
   }
   if (mode == SeccompMode::trap) install_handler();
-  sock_fprog fprog{static_cast<unsigned short>(prog.size()), prog.data()};
+  sock_fprog fprog{static_cast<unsigned short>(n), prog.data()};
   if (::prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0)
     return fail(ErrorKind::io, fmt::format("seccomp: prctl(PR_SET_NO_NEW_PRIVS): {}", std::strerror(errno)));
   // Without SECCOMP_FILTER_FLAG_TSYNC: this thread only (and threads it would create).

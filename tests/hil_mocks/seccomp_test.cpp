@@ -21,12 +21,15 @@
 #include <linux/gpio.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <array>
 #include <atomic>
 #include <csignal>
+#include <cstdlib>
 #include <chrono>
 #include <filesystem>
 #include <mutex>
@@ -390,8 +393,64 @@ TEST(SeccompClockFault, AFailingClockNanosleepIsCountedReAnchoredAndTheLoopGoesO
   ASSERT_TRUE(installed.load());
   EXPECT_EQ(p.stats().cycles.load(), kCycles);
   EXPECT_EQ(p.stats().sleep_errors.load(), kCycles) << "a failed sleep was not counted";
-  EXPECT_LE(p.stats().overruns.load(), 5u) << "the schedule was not re-anchored after the failed sleeps";
+  EXPECT_LE(p.stats().overruns.load(), 5u) << "an overrun storm after the failed sleeps";
+  // Re-anchored: each wake-up is measured from the clock after the failure (a latency of a few
+  // nanoseconds). Without it the schedule runs ahead of the clock, every latency is negative and
+  // all land in the histogram's first bucket.
+  EXPECT_LT(p.stats().latency.buckets[0].load(), kCycles) << "the schedule was not re-anchored after the failed sleeps";
   EXPECT_GT(p.stats().readings.load(), 0u);
+}
+
+// LoopOptions::seccomp ([loop] seccomp, --seccomp-rt): the loop installs the library's filter on
+// its own thread. A sink that makes one stray system call on the loop's thread (as a driver bug
+// would) is refused and reported in trap mode, and kills the process in kill mode.
+struct StraySyscallSink final : osteon::PoseSink {
+  std::atomic<int> published{0};
+  void publish(const osteon::CycleSnapshot& /*snapshot*/) noexcept override {
+    if (published.fetch_add(1) == 10) (void)::syscall(SYS_getppid);  // once, on the loop's thread
+  }
+};
+
+TEST(SeccompLoopOption, TrapModeIsInstalledByTheLoopAndReportsTheStrayCall) {
+  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
+  SimulatedPipeline b(Layout::can);
+  osteon::Pipeline& p = b.pipeline();
+  StraySyscallSink stray;
+  ASSERT_TRUE(p.add_sink(stray));
+  sc::reset_trapped();
+  osteon::LoopOptions lo = loop_options();
+  lo.seccomp = osteon::SeccompMode::trap;
+  ASSERT_TRUE(p.start(lo, 100));
+  ASSERT_TRUE(p.wait(10'000));
+  p.stop();
+  EXPECT_TRUE(p.stats().seccomp_installed.load());
+  EXPECT_EQ(p.stats().cycles.load(), 100u);  // refused with ENOSYS, the loop went on
+  ASSERT_EQ(sc::trapped_count(), 1u) << sc::describe_trapped();
+  EXPECT_EQ(sc::trapped_calls().at(0), static_cast<long>(SYS_getppid));
+  const auto j = nlohmann::json::parse(p.stats_json());
+  EXPECT_EQ(j.at("seccomp").at("mode"), "trap");
+  EXPECT_EQ(j["seccomp"].at("installed"), true);
+  EXPECT_EQ(j["seccomp"].at("traps"), 1);
+  EXPECT_EQ(j["seccomp"].at("trapped_calls"), nlohmann::json::array({static_cast<long>(SYS_getppid)}));
+}
+
+TEST(SeccompLoopOption, KillModeKillsTheProcessOnTheStrayCall) {
+  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  auto child = [] {
+    const rlimit no_core{0, 0};
+    (void)::setrlimit(RLIMIT_CORE, &no_core);  // the expected death leaves no core file
+    SimulatedPipeline b(Layout::can);
+    osteon::Pipeline& p = b.pipeline();
+    StraySyscallSink stray;
+    if (!p.add_sink(stray)) std::_Exit(2);
+    osteon::LoopOptions lo = loop_options();
+    lo.seccomp = osteon::SeccompMode::kill;
+    if (!p.start(lo, 100)) std::_Exit(3);
+    (void)p.wait(10'000);
+    std::_Exit(0);  // not reached: the stray call killed the process
+  };
+  EXPECT_EXIT(child(), ::testing::KilledBySignal(SIGSYS), "");
 }
 
 }  // namespace

@@ -66,6 +66,7 @@ class SwitchableBus final : public CanTransport {
     return down_.load(std::memory_order_relaxed) ? 0 : n;
   }
   bool send(const CanFrame& f) noexcept override { return inner_->send(f); }
+  bool post(const CanFrame& f) noexcept override { return inner_->post(f); }  // a wrapper forwards both
   [[nodiscard]] LinkState state() const noexcept override {
     return down_.load(std::memory_order_relaxed) ? LinkState::down : inner_->state();
   }

@@ -311,6 +311,7 @@ struct LoopStats {
   // The loop's seccomp filter (LoopOptions::seccomp): installed on its thread, or why not.
   std::atomic<bool> seccomp_installed{false};
   std::atomic<bool> seccomp_failed{false};
+  std::atomic<SeccompMode> seccomp_mode{SeccompMode::off};  // the mode the loop was started with
 };
 
 // Optional extras of a run: a recorder, the real-time log, raw sample buffers (the bench).
