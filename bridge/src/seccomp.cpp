@@ -70,6 +70,8 @@ void install_handler() {
 
 }  // namespace
 
+std::uint32_t seccomp_audit_arch() noexcept { return kAuditArch; }
+
 const char* seccomp_mode_name(SeccompMode m) noexcept {
   switch (m) {
     case SeccompMode::off: return "off";

@@ -268,15 +268,20 @@ class KernelQueues final : public osteon::TransportFactory {
   }
 };
 
-TEST(SeccompRealtimeThread, TheRealDriversReceivePathsMakeOnlyTheAllowedCallsThroughStormsAndUnplugs) {
-  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
-  std::signal(SIGHUP, on_hup);
-  const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / "tests/data/mannequins/mixed-gpio.toml";
+// A config of the source tree, its transports on the kernel queues of q.
+osteon::Result<std::unique_ptr<osteon::Pipeline>> parse_over(const char* rel, KernelQueues& q) {
+  const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / rel;
   std::ifstream in(path);
   std::ostringstream text;
   text << in.rdbuf();
+  return osteon::Pipeline::parse(text.str(), path.string(), path.parent_path(), &q);
+}
+
+TEST(SeccompRealtimeThread, TheRealDriversReceivePathsMakeOnlyTheAllowedCallsThroughStormsAndUnplugs) {
+  if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
+  std::signal(SIGHUP, on_hup);
   KernelQueues q;
-  auto pl = osteon::Pipeline::parse(text.str(), path.string(), path.parent_path(), &q);
+  auto pl = parse_over("tests/data/mannequins/mixed-gpio.toml", q);
   ASSERT_TRUE(pl) << pl.error().message;
   osteon::Pipeline& p = **pl;
   const auto cal = calibration_file();
@@ -335,12 +340,8 @@ std::vector<std::array<std::uint8_t, 2>> nmt_commands_from(int peer, std::size_t
 
 TEST(SeccompRealtimeThread, CiA406NmtCommandsLeaveThroughTheLinkThreadNotTheCycle) {
   if (const auto why = sc::seccomp_unavailable(); !why.empty()) GTEST_SKIP() << why;
-  const auto path = std::filesystem::path(OSTEON_SOURCE_DIR) / "examples/cia406-mannequin.toml";
-  std::ifstream in(path);
-  std::ostringstream text;
-  text << in.rdbuf();
   KernelQueues q;
-  auto pl = osteon::Pipeline::parse(text.str(), path.string(), path.parent_path(), &q);
+  auto pl = parse_over("examples/cia406-mannequin.toml", q);
   ASSERT_TRUE(pl) << pl.error().message;
   osteon::Pipeline& p = **pl;
   const auto cal = calibration_file();

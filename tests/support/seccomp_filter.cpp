@@ -2,7 +2,6 @@
 
 #include <osteon/bridge/seccomp.hpp>
 
-#include <linux/audit.h>
 #include <linux/filter.h>
 #include <linux/seccomp.h>
 #include <signal.h>
@@ -21,19 +20,6 @@
 #include <thread>
 
 namespace osteon::test {
-namespace {
-
-#if defined(__x86_64__)
-constexpr std::uint32_t kAuditArch = AUDIT_ARCH_X86_64;
-#elif defined(__aarch64__)
-constexpr std::uint32_t kAuditArch = AUDIT_ARCH_AARCH64;
-#elif defined(__arm__)
-constexpr std::uint32_t kAuditArch = AUDIT_ARCH_ARM;
-#else
-#error "seccomp_filter: unknown architecture"
-#endif
-
-}  // namespace
 
 std::vector<AllowedCall> realtime_allow_list() {
   std::vector<AllowedCall> v;
@@ -59,7 +45,7 @@ std::string seccomp_unavailable() {
 bool install_failing_sleep_filter(int error) {
   std::vector<sock_filter> prog;
   prog.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, arch)));
-  prog.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, kAuditArch, 1, 0));
+  prog.push_back(BPF_JUMP(BPF_JMP | BPF_JEQ | BPF_K, osteon::seccomp_audit_arch(), 1, 0));
   prog.push_back(BPF_STMT(BPF_RET | BPF_K, SECCOMP_RET_KILL_PROCESS));
   prog.push_back(BPF_STMT(BPF_LD | BPF_W | BPF_ABS, offsetof(seccomp_data, nr)));
   const auto fail = static_cast<std::uint32_t>(SECCOMP_RET_ERRNO | (static_cast<std::uint32_t>(error) & SECCOMP_RET_DATA));

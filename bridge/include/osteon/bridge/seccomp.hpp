@@ -14,6 +14,7 @@
 #include <osteon/rt_core/error.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -24,6 +25,8 @@ namespace osteon {
 enum class SeccompMode { off, trap, kill };
 
 [[nodiscard]] const char* seccomp_mode_name(SeccompMode m) noexcept;
+// This build's AUDIT_ARCH_* (seccomp_data.arch), for another filter on the same architecture.
+[[nodiscard]] std::uint32_t seccomp_audit_arch() noexcept;
 [[nodiscard]] std::optional<SeccompMode> parse_seccomp_mode(std::string_view s) noexcept;
 
 struct AllowedSyscall {
