@@ -9,6 +9,24 @@ add_library(osteon::rt_core ALIAS osteon_rt_core)
 # no result changes).
 set_source_files_properties(src/step_fast.cpp PROPERTIES COMPILE_OPTIONS
   "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
+# On x86-64 the fast path is compiled a second time for AVX2 + FMA (chosen at run time when the
+# CPU has both; Debian's amd64 baseline is SSE2). aarch64 (NEON) and armhf have one build, and
+# so has a Debug build (at -O0 nothing is inlined, see the check below).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
+  target_sources(osteon_rt_core PRIVATE src/step_fast_avx2.cpp)
+  set_source_files_properties(src/step_fast_avx2.cpp PROPERTIES COMPILE_OPTIONS
+    "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math;-mavx2;-mfma")
+  set_source_files_properties(src/step.cpp PROPERTIES COMPILE_DEFINITIONS OSTEON_STEP_AVX2=1)
+  # An inline function with external linkage (a template of glm or the standard library) that
+  # the AVX2 object defined would be a candidate for every caller in the program: the linker
+  # keeps one copy, possibly the AVX2 one, and a CPU without AVX2 would then fault in baseline
+  # code. The check fails the build when the object defines any such weak symbol.
+  add_custom_command(TARGET osteon_rt_core POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+            -DOBJECT=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/osteon_rt_core.dir/src/step_fast_avx2.cpp.o
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_weak_symbols.cmake
+    VERBATIM)
+endif()
 set_target_properties(osteon_rt_core PROPERTIES EXPORT_NAME rt_core OUTPUT_NAME osteon_rt_core
   POSITION_INDEPENDENT_CODE ON)
 target_include_directories(osteon_rt_core PUBLIC

@@ -1,12 +1,104 @@
 #include <osteon/rt_core/fast_math.hpp>
 #include <osteon/rt_core/step.hpp>
 
+#include "step_cycle.hpp"
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
 
 namespace osteon {
+
+#define OSTEON_DECLARE_STEP_VARIANT(ns)                                                                        \
+  namespace ns {                                                                                              \
+  StepStatus step(const SkeletonModel&, PoseState&, std::span<const Reading>, std::int64_t) noexcept; \
+  void forward_kinematics(const SkeletonModel&, PoseState&) noexcept;                                        \
+  }
+OSTEON_DECLARE_STEP_VARIANT(step_fast_baseline)
+#if OSTEON_STEP_AVX2
+OSTEON_DECLARE_STEP_VARIANT(step_fast_avx2)
+#endif
+#undef OSTEON_DECLARE_STEP_VARIANT
+
+namespace {
+
+#if OSTEON_STEP_AVX2
+bool cpu_has_avx2_fma() noexcept {
+  __builtin_cpu_init();  // also when called before the constructors have run
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+#endif
+
+}  // namespace
+
+std::span<const FastStepVariant> fast_step_variants() noexcept {
+  static const std::array variants = {
+#if OSTEON_STEP_AVX2
+      FastStepVariant{"avx2-fma", cpu_has_avx2_fma(), &step_fast_avx2::step, &step_fast_avx2::forward_kinematics},
+#endif
+      FastStepVariant{"baseline", true, &step_fast_baseline::step, &step_fast_baseline::forward_kinematics},
+  };
+  return variants;
+}
+
+const FastStepVariant& fast_variant() noexcept {
+  // The first supported entry (newest instruction set first), chosen once.
+  static const FastStepVariant& chosen = *std::find_if(
+      fast_step_variants().begin(), fast_step_variants().end(), [](const FastStepVariant& v) { return v.supported; });
+  return chosen;
+}
+
+void precompute_fast_kinematics(SkeletonModel& m) noexcept {
+  FastKinematics& f = m.fast;
+  f = FastKinematics{};
+  f.padded_bones = (m.bone_count + 7) / 8 * 8;
+  for (std::size_t b = 0; b < kMaxBones; ++b) {
+    const glm::dquat r = b < m.bone_count ? m.rest_local_rotation[b] : glm::dquat(1.0, 0.0, 0.0, 0.0);
+    f.rest_w[b] = r.w;
+    f.rest_x[b] = r.x;
+    f.rest_y[b] = r.y;
+    f.rest_z[b] = r.z;
+    f.parent[b] = static_cast<std::uint8_t>(b < m.bone_count && m.parent[b] >= 0 ? static_cast<std::size_t>(m.parent[b]) : kMaxBones);
+  }
+  for (std::size_t j = 0; j < m.joint_count; ++j) {
+    const JointDef& d = m.joints[j];
+    for (std::size_t k = 0; k < d.dofs; ++k) {
+      const std::size_t slot = k * kMaxBones + d.bone;
+      f.axis_x[slot] = static_cast<float>(d.axes[k].x);
+      f.axis_y[slot] = static_cast<float>(d.axes[k].y);
+      f.axis_z[slot] = static_cast<float>(d.axes[k].z);
+      f.dof_slot[d.first_dof + k] = static_cast<std::uint16_t>(slot);
+      f.dof_neutral[d.first_dof + k] = d.neutral[k];
+    }
+  }
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  for (std::size_t c = 0; c < m.channel_count; ++c) {
+    const ChannelCalibration& cal = m.channels[c];
+    switch (cal.kind) {
+      case ChannelKind::absolute:
+        f.ch_modulus[c] = cal.counts_per_rev;
+        f.ch_scale[c] = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
+        break;
+      case ChannelKind::incremental:
+        f.ch_modulus[c] = std::ldexp(1.0, static_cast<int>(cal.counter_bits));
+        f.ch_scale[c] = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
+        break;
+      case ChannelKind::angle:
+        f.ch_modulus[c] = 0.0;  // not unwrapped
+        f.ch_scale[c] = cal.direction / cal.gear_ratio;
+        break;
+    }
+    const FilterConfig& flt = cal.filter;
+    f.ch_tau[c] = flt.kind == FilterKind::lowpass ? 1.0 / (kTwoPi * flt.cutoff_hz)
+                  : flt.kind == FilterKind::one_euro ? 1.0 / (kTwoPi * flt.d_cutoff_hz)
+                                                     : 0.0;
+    f.ch_min_cutoff[c] = kTwoPi * flt.min_cutoff_hz;
+    f.ch_beta[c] = kTwoPi * flt.beta;
+  }
+}
+
 
 const char* step_path_name(StepPath path) noexcept { return path == StepPath::reference ? "reference" : "fast"; }
 
@@ -136,6 +228,10 @@ void forward_kinematics(const SkeletonModel& model, PoseState& st) noexcept {
     forward_kinematics_fast(model, st);
 }
 
+void forward_kinematics_fast(const SkeletonModel& model, PoseState& st) noexcept {
+  fast_variant().forward_kinematics(model, st);
+}
+
 void forward_kinematics_reference(const SkeletonModel& model, PoseState& st) noexcept {
   for (std::size_t b = 0; b < model.bone_count; ++b) {
     glm::dquat local = model.rest_local_rotation[b];
@@ -231,117 +327,19 @@ void compute_outputs(const SkeletonModel& model, PoseState& st, double dt) noexc
   }
 }
 
+StepStatus step_reference(const SkeletonModel& model, PoseState& st, std::span<const Reading> readings,
+                          std::int64_t now_ns) noexcept {
+  return run_step(
+      model, st, readings, now_ns,
+      [&model](std::size_t c, ChannelState& cs, double raw, std::int64_t t) noexcept {
+        calibrate_reading(model.channels[c], cs, raw, t);
+      },
+      [](const SkeletonModel& m, PoseState& s) noexcept { forward_kinematics_reference(m, s); });
+}
+
 StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Reading> readings, std::int64_t now_ns) noexcept {
-  StepCounters& cnt = st.counters;
-  ++cnt.cycles;
-  // 1. Readings, in arrival order (every sample counts for unwrapping rollovers).
-  for (const Reading& r : readings) {
-    ++cnt.readings;
-    if (r.channel >= model.channel_count) {
-      ++cnt.unknown_channel_readings;
-      continue;
-    }
-    ChannelState& cs = st.channels[r.channel];
-    if (cs.seen && r.t_ns < cs.last_ns) {  // older than what the channel has: never moves it back
-      ++cnt.backward_readings;
-      continue;
-    }
-    if ((r.flags & kReadingFault) != 0) {
-      cs.faulted = true;
-      continue;
-    }
-    if (!std::isfinite(r.value)) {
-      ++cnt.rejected_readings;
-      cs.faulted = true;
-      continue;
-    }
-    calibrate_reading(model.channels[r.channel], cs, r.value, r.t_ns);
-    if (cs.faulted) ++cnt.rejected_readings;  // its calibration overflowed (not finite)
-  }
-
-  // 2. Channel health: 1 stale, 2 faulted.
-  std::array<std::uint8_t, kMaxChannels> health;
-  cnt.stale_channels = 0;
-  cnt.faulted_channels = 0;
-  for (std::size_t c = 0; c < model.channel_count; ++c) {
-    const ChannelState& cs = st.channels[c];
-    std::uint8_t h = 0;
-    if (!cs.seen || now_ns - cs.last_ns > model.channels[c].stale_timeout_ns) {
-      h |= 1;
-      ++cnt.stale_channels;
-    }
-    if (cs.faulted) {
-      h |= 2;
-      ++cnt.faulted_channels;
-    }
-    health[c] = h;
-  }
-
-  // 3. Channel angles -> DOF values (terms sorted by DOF), 4. stale policy, limits.
-  std::array<double, kMaxDofs> sum;
-  std::array<std::uint8_t, kMaxDofs> bad;
-  std::array<std::uint8_t, kMaxDofs> has_input;
-  std::fill_n(sum.begin(), model.dof_count, 0.0);
-  std::fill_n(bad.begin(), model.dof_count, std::uint8_t{0});
-  std::fill_n(has_input.begin(), model.dof_count, std::uint8_t{0});
-  for (std::size_t t = 0; t < model.term_count; ++t) {
-    const TransmissionTerm& term = model.terms[t];
-    sum[term.dof] += term.gain * st.channels[term.channel].filtered;
-    bad[term.dof] |= health[term.channel];
-    has_input[term.dof] = 1;
-  }
-  std::array<std::uint8_t, kMaxBones> flags{};
-  cnt.clamped_dofs = 0;
-  for (std::size_t j = 0; j < model.joint_count; ++j) {
-    const JointDef& d = model.joints[j];
-    std::uint8_t bf = 0;
-    for (std::size_t k = 0; k < d.dofs; ++k) {
-      const std::size_t i = d.first_dof + k;
-      double v = d.neutral[k];
-      if (has_input[i]) {
-        if (bad[i] != 0) {
-          if (!st.dof_stale[i]) {
-            st.dof_stale[i] = 1;
-            st.dof_stale_from[i] = st.dof_last_good[i];
-            st.dof_stale_since[i] = now_ns;
-          }
-          if ((bad[i] & 1) != 0) bf |= kBoneStale;
-          if ((bad[i] & 2) != 0) bf |= kBoneFaulted;
-          if (d.stale == StalePolicy::hold) {
-            v = st.dof_stale_from[i];
-          } else {
-            const double f = std::min(1.0, static_cast<double>(now_ns - st.dof_stale_since[i]) /
-                                               static_cast<double>(d.return_time_ns));
-            v = st.dof_stale_from[i] + f * (d.neutral[k] - st.dof_stale_from[i]);
-          }
-        } else {
-          st.dof_stale[i] = 0;
-          v = sum[i];
-          st.dof_last_good[i] = v;
-        }
-      }
-      if (v < d.lower[k]) {
-        v = d.lower[k];
-        bf |= kBoneClamped;
-        ++cnt.clamped_dofs;
-      } else if (v > d.upper[k]) {
-        v = d.upper[k];
-        bf |= kBoneClamped;
-        ++cnt.clamped_dofs;
-      }
-      st.dof[i] = v;
-    }
-    flags[d.bone] = bf;
-  }
-
-  const double dt = st.first ? 0.0 : static_cast<double>(now_ns - st.last_step_ns) * 1e-9;
-  forward_kinematics(model, st);
-  compute_outputs(model, st, dt);
-  for (std::size_t b = 0; b < model.bone_count; ++b) st.bones[b].flags = flags[b];
-  st.last_step_ns = now_ns;
-  st.first = false;
-  const bool degraded = cnt.stale_channels != 0 || cnt.faulted_channels != 0 || cnt.clamped_dofs != 0;
-  return degraded ? StepStatus::degraded : StepStatus::ok;
+  if (st.options.path == StepPath::reference) return step_reference(model, st, readings, now_ns);
+  return fast_variant().step(model, st, readings, now_ns);
 }
 
 }  // namespace osteon

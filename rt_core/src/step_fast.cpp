@@ -13,11 +13,26 @@
 //     the world pose with w >= 0.
 // Plain loops the vectoriser takes (GCC 12 at -O3, checked with -fopt-info-vec: passes 1-3 are
 // vectorised on x86-64 and aarch64); armhf (VFPv3-D16, no NEON) runs the same loops scalar.
-// GLM's SIMD types and <experimental/simd> were not tried (README, "Cycle benchmarks").
+//
+// The calibration of each reading uses the model's precomputed per-channel constants (radians
+// per count, the unwrapping modulus, the filters' time constants) and keeps its results in
+// locals until they are known to be finite, instead of the reference's divisions, ldexp and
+// saved copy of the channel state; its results equal the reference's to rounding.
+//
+// This file is compiled once per instruction set (OSTEON_STEP_VARIANT names the namespace:
+// step_fast_baseline, and step_fast_avx2 through step_fast_avx2.cpp with -mavx2 -mfma on x86-64);
+// step.cpp chooses one when the library is first used. Everything it defines is in that
+// namespace or has internal linkage (see step_cycle.hpp).
 #include <osteon/rt_core/fast_math.hpp>
 #include <osteon/rt_core/step.hpp>
 
-namespace osteon {
+#include "step_cycle.hpp"
+
+#ifndef OSTEON_STEP_VARIANT
+#define OSTEON_STEP_VARIANT step_fast_baseline
+#endif
+
+namespace osteon::OSTEON_STEP_VARIANT {
 
 namespace {
 
@@ -34,31 +49,6 @@ inline void mul_axis(float& w, float& x, float& y, float& z, float c, float ux, 
 }
 
 }  // namespace
-
-void precompute_fast_kinematics(SkeletonModel& m) noexcept {
-  FastKinematics& f = m.fast;
-  f = FastKinematics{};
-  f.padded_bones = (m.bone_count + 7) / 8 * 8;
-  for (std::size_t b = 0; b < kMaxBones; ++b) {
-    const glm::dquat r = b < m.bone_count ? m.rest_local_rotation[b] : glm::dquat(1.0, 0.0, 0.0, 0.0);
-    f.rest_w[b] = r.w;
-    f.rest_x[b] = r.x;
-    f.rest_y[b] = r.y;
-    f.rest_z[b] = r.z;
-    f.parent[b] = static_cast<std::uint8_t>(b < m.bone_count && m.parent[b] >= 0 ? static_cast<std::size_t>(m.parent[b]) : kMaxBones);
-  }
-  for (std::size_t j = 0; j < m.joint_count; ++j) {
-    const JointDef& d = m.joints[j];
-    for (std::size_t k = 0; k < d.dofs; ++k) {
-      const std::size_t slot = k * kMaxBones + d.bone;
-      f.axis_x[slot] = static_cast<float>(d.axes[k].x);
-      f.axis_y[slot] = static_cast<float>(d.axes[k].y);
-      f.axis_z[slot] = static_cast<float>(d.axes[k].z);
-      f.dof_slot[d.first_dof + k] = static_cast<std::uint16_t>(slot);
-      f.dof_neutral[d.first_dof + k] = d.neutral[k];
-    }
-  }
-}
 
 namespace {
 
@@ -116,7 +106,7 @@ void local_pass(const float* __restrict jw, const float* __restrict jx, const fl
 
 }  // namespace
 
-void forward_kinematics_fast(const SkeletonModel& model, PoseState& st) noexcept {
+void forward_kinematics(const SkeletonModel& model, PoseState& st) noexcept {
   const FastKinematics& f = model.fast;
   const std::size_t n = f.padded_bones;
   alignas(64) std::array<float, kMaxDofs> reduced;
@@ -169,4 +159,75 @@ void forward_kinematics_fast(const SkeletonModel& model, PoseState& st) noexcept
   }
 }
 
-}  // namespace osteon
+namespace {
+
+// Wraps d into [-m/2, m/2) (as the reference does).
+inline double wrap_half(double d, double m) noexcept { return d - m * std::floor(d / m + 0.5); }
+
+// One reading of channel c (the reference: calibrate_reading in calibration.cpp).
+inline void calibrate_fast(const SkeletonModel& model, std::size_t c, ChannelState& s, double raw,
+                           std::int64_t t_ns) noexcept {
+  const ChannelCalibration& cal = model.channels[c];
+  const FastKinematics& f = model.fast;
+  const bool first = !s.seen;
+  const double zero = cal.zero_offset;
+  double u = raw;  // kind angle: the raw value itself
+  std::uint32_t rollovers = s.rollovers;
+  if (cal.kind != ChannelKind::angle) {
+    const double m = f.ch_modulus[c];
+    if (first) {
+      if (cal.kind == ChannelKind::absolute) {
+        const double d = raw - zero;
+        u = zero + (d >= 0.5 * m || d < -0.5 * m ? wrap_half(d, m) : d);
+      }
+    } else {
+      double d = raw - s.last_raw;
+      if (d >= 0.5 * m || d < -0.5 * m) {
+        d = wrap_half(d, m);
+        ++rollovers;
+      }
+      u = s.unwrapped + d;
+    }
+  }
+  const double angle = (u - zero) * f.ch_scale[c];
+  double filtered = s.filtered;
+  double speed = s.speed;
+  const double dt = static_cast<double>(t_ns - s.last_ns) * 1e-9;
+  if (first || cal.filter.kind == FilterKind::none) {
+    filtered = angle;
+    speed = 0.0;
+  } else if (dt > 0.0) {
+    if (cal.filter.kind == FilterKind::lowpass) {
+      filtered += dt / (dt + f.ch_tau[c]) * (angle - filtered);
+    } else {  // One Euro: the speed's low-pass, then the value's at a cutoff rising with it
+      speed += dt / (dt + f.ch_tau[c]) * ((angle - filtered) / dt - speed);
+      const double k = (f.ch_min_cutoff[c] + f.ch_beta[c] * std::abs(speed)) * dt;  // 2 pi cutoff dt
+      filtered += k / (k + 1.0) * (angle - filtered);
+    }
+  }
+  // Not finite (an absurd but finite raw value overflowed): a fault, the state unchanged.
+  if (!std::isfinite(u) || !std::isfinite(angle) || !std::isfinite(filtered) || !std::isfinite(speed)) {
+    s.faulted = true;
+    return;
+  }
+  s.unwrapped = u;
+  s.angle = angle;
+  s.filtered = filtered;
+  s.speed = speed;
+  s.rollovers = rollovers;
+  s.last_raw = raw;
+  s.last_ns = t_ns;
+  s.seen = true;
+  s.faulted = false;
+}
+
+}  // namespace
+
+StepStatus step(const SkeletonModel& model, PoseState& st, std::span<const Reading> readings, std::int64_t now_ns) noexcept {
+  return run_step(
+      model, st, readings, now_ns,
+      [&model](std::size_t c, ChannelState& cs, double raw, std::int64_t t) noexcept { calibrate_fast(model, c, cs, raw, t); },
+      [](const SkeletonModel& m, PoseState& s) noexcept { OSTEON_STEP_VARIANT::forward_kinematics(m, s); });
+}
+
+}  // namespace osteon::OSTEON_STEP_VARIANT

@@ -5,6 +5,7 @@
 
 #include <osteon/rt_core/fast_math.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -103,7 +104,16 @@ Worst compare(const SkeletonModel& m, const PoseState& fast, const PoseState& re
   return w;
 }
 
+void random_poses_match_the_reference(const SkeletonModel& m, const char* name, const osteon::FastStepVariant& variant);
+
 void random_poses_match_the_reference(const SkeletonModel& m, const char* name) {
+  for (const auto& variant : osteon::fast_step_variants()) {
+    if (variant.supported) random_poses_match_the_reference(m, name, variant);
+  }
+}
+
+void random_poses_match_the_reference(const SkeletonModel& m, const char* name, const osteon::FastStepVariant& variant) {
+  SCOPED_TRACE(variant.name);
   auto fast = std::make_unique<PoseState>(m, kFast);
   auto ref = std::make_unique<PoseState>(m, kReference);
   const double size = skeleton_size(m);
@@ -112,8 +122,8 @@ void random_poses_match_the_reference(const SkeletonModel& m, const char* name) 
   Worst worst;
   for (int pose = 0; pose < 10'000; ++pose) {
     random_dofs(m, g, *fast, *ref);
-    osteon::forward_kinematics(m, *fast);
-    osteon::forward_kinematics(m, *ref);
+    variant.forward_kinematics(m, *fast);
+    osteon::forward_kinematics_reference(m, *ref);
     const Worst w = compare(m, *fast, *ref, size);
     worst.position = std::max(worst.position, w.position);
     worst.orientation = std::max(worst.orientation, w.orientation);
@@ -131,9 +141,9 @@ void random_poses_match_the_reference(const SkeletonModel& m, const char* name) 
       }
     }
   }
-  std::printf("[fast vs reference] %s, 10,000 random poses: worst position error %.3g of the skeleton's size (%.3g), "
+  std::printf("[fast (%s) vs reference] %s, 10,000 random poses: worst position error %.3g of the skeleton's size (%.3g), "
               "worst orientation error %.3g rad\n",
-              name, worst.position, size, worst.orientation);
+              variant.name, name, worst.position, size, worst.orientation);
   EXPECT_LE(worst.position, 1e-5);
   EXPECT_LE(worst.orientation, 1e-5);
   EXPECT_GT(worst.orientation, 0.0);  // really two different computations
@@ -149,6 +159,9 @@ TEST(StepAccuracy, FastPathMatchesTheReferenceOnTenThousandRandomPoses64Bones) {
 
 // Whole cycles (readings, calibration, transmissions, limits, then the pose) on both paths.
 TEST(StepAccuracy, WholeCyclesOnBothPathsAgree) {
+  for (const auto& variant : osteon::fast_step_variants()) {
+  if (!variant.supported) continue;
+  SCOPED_TRACE(variant.name);
   for (const auto& m : {osteon::test::builtin_model(0.01), osteon::test::model64()}) {
     auto fast = std::make_unique<PoseState>(*m, StepOptions{StepPath::fast, osteon::kOutputAll});
     auto ref = std::make_unique<PoseState>(*m, StepOptions{StepPath::reference, osteon::kOutputAll});
@@ -160,10 +173,12 @@ TEST(StepAccuracy, WholeCyclesOnBothPathsAgree) {
       const std::int64_t t = cycle * 1'000'000LL;
       for (std::size_t c = 0; c < m->channel_count; ++c)
         readings[c] = {static_cast<std::uint16_t>(c), 0, osteon::test::raw_for(m->channels[c], u(g)), t};
-      const auto sf = osteon::step(*m, *fast, readings, t);
-      const auto sr = osteon::step(*m, *ref, readings, t);
+      const auto sf = variant.step(*m, *fast, readings, t);
+      const auto sr = osteon::step_reference(*m, *ref, readings, t);
       ASSERT_EQ(sf, sr);
-      for (std::size_t i = 0; i < m->dof_count; ++i) ASSERT_EQ(fast->dof[i], ref->dof[i]);
+      // The fast calibration rounds differently (radians per count precomputed, the filters'
+      // coefficients rearranged): the DOF values agree to rounding.
+      for (std::size_t i = 0; i < m->dof_count; ++i) ASSERT_NEAR(fast->dof[i], ref->dof[i], 1e-12);
       const Worst w = compare(*m, *fast, *ref, size);
       ASSERT_LE(w.position, 1e-5) << "cycle " << cycle;
       ASSERT_LE(w.orientation, 1e-5) << "cycle " << cycle;
@@ -182,6 +197,127 @@ TEST(StepAccuracy, WholeCyclesOnBothPathsAgree) {
         ASSERT_LE(glm::length(p.angular_velocity - q.angular_velocity), 2.0 * 1e-5 / 1e-3) << "cycle " << cycle;
       }
     }
+  }
+  }
+}
+
+// The fast path's calibration against the reference's calibrate_reading, reading by reading, on
+// every channel kind and filter: rollovers in both directions, two readings of one channel in a
+// cycle, repeated and backward time stamps, fault flags, and absurd values (finite raw values
+// that overflow the filter are a fault and leave the channel as it was). The bookkeeping (seen,
+// faulted, rollovers, last raw value and time, the step's counters and status) is equal; the
+// values agree to rounding.
+TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
+  std::vector<osteon::BoneRest> bones;
+  osteon::RigConfig rig;
+  rig.source = "calibration kinds";
+  const osteon::ChannelKind kinds[] = {osteon::ChannelKind::absolute, osteon::ChannelKind::incremental,
+                                       osteon::ChannelKind::angle};
+  const osteon::FilterKind filters[] = {osteon::FilterKind::none, osteon::FilterKind::lowpass, osteon::FilterKind::one_euro};
+  for (int b = 0; b < 4; ++b) {
+    osteon::BoneRest r;
+    r.name = "b" + std::to_string(b);
+    if (b > 0) r.parent = "b" + std::to_string(b - 1);
+    r.frame.centre = {0.0, 0.1 * b, 0.0};
+    bones.push_back(r);
+  }
+  for (int k = 0; k < 3; ++k) {
+    osteon::JointConfig j;
+    j.bone = "b" + std::to_string(k + 1);
+    j.type = osteon::JointType::ball;
+    for (int f = 0; f < 3; ++f) {
+      osteon::ChannelCalibration cal;
+      cal.kind = kinds[k];
+      cal.counts_per_rev = k == 0 ? 4096.0 : 2000.0;
+      cal.counter_bits = 12;
+      cal.gear_ratio = f == 1 ? 2.5 : 1.0;
+      cal.direction = f == 2 ? -1.0 : 1.0;
+      cal.zero_offset = k == 2 ? 0.25 : 1000.0 + 10.0 * f;
+      cal.filter.kind = filters[f];
+      cal.filter.cutoff_hz = 7.0;
+      cal.filter.min_cutoff_hz = 1.5;
+      cal.filter.beta = 0.4;
+      cal.filter.d_cutoff_hz = 2.0;
+      const std::string name = "c" + std::to_string(3 * k + f);
+      rig.channels.push_back({name, cal});
+      j.inputs.push_back({name, static_cast<std::size_t>(f), 1.0});
+    }
+    rig.joints.push_back(j);
+  }
+  auto built = osteon::build_skeleton_model(bones, rig);
+  ASSERT_TRUE(built) << built.error().message;
+  const SkeletonModel& m = *built;
+  ASSERT_EQ(m.channel_count, 9u);
+  for (const auto& variant : osteon::fast_step_variants()) {
+    if (!variant.supported) continue;
+    SCOPED_TRACE(variant.name);
+    auto fast = std::make_unique<PoseState>(m, kFast);
+    auto ref = std::make_unique<PoseState>(m, kReference);
+    std::mt19937_64 g(99);
+    std::uniform_real_distribution<double> u01(0.0, 1.0);
+    std::vector<double> raw(m.channel_count, 0.0);
+    std::size_t faults = 0, rollovers = 0, backward = 0;
+    double worst_value = 0.0, worst_speed = 0.0;
+    for (int cycle = 1; cycle <= 20'000; ++cycle) {
+      const std::int64_t t = cycle * 1'000'000LL;
+      std::vector<osteon::Reading> readings;
+      for (std::size_t c = 0; c < m.channel_count; ++c) {
+        const auto& cal = m.channels[c];
+        const double span = cal.kind == osteon::ChannelKind::angle ? 0.2
+                            : cal.kind == osteon::ChannelKind::incremental ? 4096.0
+                                                                            : cal.counts_per_rev;
+        const int n = u01(g) < 0.1 ? 2 : 1;  // now and then two readings of a channel in a cycle
+        for (int i = 0; i < n; ++i) {
+          raw[c] += (u01(g) - 0.5) * 0.3 * span;  // steps up to 0.15 turn: rollovers both ways
+          if (cal.kind != osteon::ChannelKind::angle) raw[c] -= span * std::floor(raw[c] / span);
+          osteon::Reading r{static_cast<std::uint16_t>(c), 0, raw[c], t - (n - 1 - i) * 1000};
+          const double x = u01(g);
+          if (x < 0.002) r.flags = osteon::kReadingFault;
+          else if (x < 0.004) r.value = 1e306;  // overflows the speed estimate (a fault)...
+          else if (x < 0.006) r.value = -1e200;  // ... or is taken, then unwound
+          else if (x < 0.009) r.t_ns = t - 3'000'000;  // behind the channel's last reading
+          else if (x < 0.012) r.t_ns = t - 1'000'000;  // the same time as the last cycle: dt 0
+          readings.push_back(r);
+        }
+      }
+      const auto sf = variant.step(m, *fast, readings, t);
+      const auto sr = osteon::step_reference(m, *ref, readings, t);
+      ASSERT_EQ(sf, sr) << "cycle " << cycle;
+      const auto& a = fast->counters;
+      const auto& b = ref->counters;
+      ASSERT_EQ(a.rejected_readings, b.rejected_readings) << "cycle " << cycle;
+      ASSERT_EQ(a.backward_readings, b.backward_readings);
+      ASSERT_EQ(a.stale_channels, b.stale_channels);
+      ASSERT_EQ(a.faulted_channels, b.faulted_channels);
+      for (std::size_t c = 0; c < m.channel_count; ++c) {
+        const auto& x = fast->channels[c];
+        const auto& y = ref->channels[c];
+        SCOPED_TRACE(testing::Message() << "cycle " << cycle << " channel " << m.channel_names[c]);
+        ASSERT_EQ(x.seen, y.seen);
+        ASSERT_EQ(x.faulted, y.faulted);
+        ASSERT_EQ(x.rollovers, y.rollovers);
+        ASSERT_EQ(x.last_raw, y.last_raw);
+        ASSERT_EQ(x.last_ns, y.last_ns);
+        const auto diff = [](double p, double q) { return std::abs(p - q) / std::max(1.0, std::abs(q)); };
+        worst_value = std::max({worst_value, diff(x.unwrapped, y.unwrapped), diff(x.angle, y.angle), diff(x.filtered, y.filtered)});
+        worst_speed = std::max(worst_speed, diff(x.speed, y.speed));
+        // Values to 1e-12; the speed is a difference quotient over dt (down to 1 us here), so an
+        // angle's last bit becomes 1e-10 rad/s of speed.
+        ASSERT_LE(diff(x.unwrapped, y.unwrapped), 1e-12);
+        ASSERT_LE(diff(x.angle, y.angle), 1e-12);
+        ASSERT_LE(diff(x.filtered, y.filtered), 1e-12);
+        ASSERT_LE(diff(x.speed, y.speed), 1e-8);
+      }
+      faults = b.rejected_readings;
+      backward = b.backward_readings;
+    }
+    for (std::size_t c = 0; c < m.channel_count; ++c) rollovers += ref->channels[c].rollovers;
+    std::printf("[fast (%s) calibration] 20,000 cycles of 9 channels: %zu rollovers, %zu rejected, %zu backward; "
+                "worst relative difference %.3g (values), %.3g (speed)\n",
+                variant.name, rollovers, faults, backward, worst_value, worst_speed);
+    EXPECT_GT(rollovers, 1000u);  // the cases really happened
+    EXPECT_GT(faults, 20u);
+    EXPECT_GT(backward, 50u);
   }
 }
 

@@ -67,6 +67,13 @@ struct FastKinematics {
   alignas(64) std::array<double, kMaxBones> rest_y{};
   alignas(64) std::array<double, kMaxBones> rest_z{};
   std::array<std::uint8_t, kMaxBones> parent{};              // kMaxBones for a root (the identity)
+  // The fast path's calibration constants per channel (the zero offset is read from
+  // SkeletonModel::channels, which a calibration reload changes):
+  std::array<double, kMaxChannels> ch_modulus{};   // unwrapping: counts per turn (absolute), 2^bits (incremental)
+  std::array<double, kMaxChannels> ch_scale{};     // radians per count after the zero (per radian for kind angle)
+  std::array<double, kMaxChannels> ch_tau{};       // lowpass: 1 / (2 pi cutoff); one_euro: 1 / (2 pi d_cutoff)
+  std::array<double, kMaxChannels> ch_min_cutoff{};  // one_euro: 2 pi min_cutoff
+  std::array<double, kMaxChannels> ch_beta{};      // one_euro: 2 pi beta
 };
 
 struct SkeletonModel {

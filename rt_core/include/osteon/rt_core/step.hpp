@@ -142,6 +142,24 @@ enum class StepStatus : std::uint8_t {
 StepStatus step(const SkeletonModel& model, PoseState& state, std::span<const Reading> readings,
                 std::int64_t now_ns) noexcept;
 
+// The reference path's cycle alone (what step does for StepPath::reference): the ground truth
+// of the tests, whatever the state's options say.
+StepStatus step_reference(const SkeletonModel& model, PoseState& state, std::span<const Reading> readings,
+                          std::int64_t now_ns) noexcept;
+
+// The fast path is compiled once per instruction set: "baseline" (the architecture's baseline:
+// SSE2 on x86-64, NEON on aarch64, VFPv3-D16 on armhf) and, on x86-64, "avx2-fma" (AVX2 and FMA:
+// four doubles or eight floats per instruction). One is chosen once, when the library is first
+// used: the newest this CPU supports. Each is a complete cycle; tests run every supported one.
+struct FastStepVariant {
+  const char* name = "";
+  bool supported = false;  // this CPU can run it
+  StepStatus (*step)(const SkeletonModel&, PoseState&, std::span<const Reading>, std::int64_t) noexcept = nullptr;
+  void (*forward_kinematics)(const SkeletonModel&, PoseState&) noexcept = nullptr;
+};
+[[nodiscard]] std::span<const FastStepVariant> fast_step_variants() noexcept;
+[[nodiscard]] const FastStepVariant& fast_variant() noexcept;  // the one step uses
+
 // The stages of step, usable alone (each noexcept, no allocation, O(bones)):
 // forward kinematics from state.dof (local rotations, world orientation and position of the
 // rotation centre) on state.options.path ...
