@@ -202,6 +202,7 @@ Result<SkeletonModel> apply_calibration(const SkeletonModel& model, const Calibr
     if (!ci) return fail(ErrorKind::invalid, fmt::format("{}: channel '{}': not a channel of this mannequin", source, e.channel));
     out.channels[*ci].zero_offset = e.zero_offset;
   }
+  precompute_fast_kinematics(out);  // the fast path's copy of the zero offsets
   return out;
 }
 

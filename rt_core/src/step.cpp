@@ -73,29 +73,41 @@ void precompute_fast_kinematics(SkeletonModel& m) noexcept {
       f.dof_neutral[d.first_dof + k] = d.neutral[k];
     }
   }
+  for (std::size_t b = 0; b < m.bone_count; ++b) {
+    const glm::dvec3 v = m.rest_local_position[b];
+    const double o[4] = {v.x, v.y, v.z, 0.0}, zxy[4] = {2.0 * v.z, 2.0 * v.x, 2.0 * v.y, 0.0},
+                 yzx[4] = {2.0 * v.y, 2.0 * v.z, 2.0 * v.x, 0.0};
+    std::copy_n(o, 4, &f.offset[4 * b]);
+    std::copy_n(zxy, 4, &f.offset2_zxy[4 * b]);
+    std::copy_n(yzx, 4, &f.offset2_yzx[4 * b]);
+  }
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
   for (std::size_t c = 0; c < m.channel_count; ++c) {
     const ChannelCalibration& cal = m.channels[c];
+    FastKinematics::Channel& fc = f.channel[c];
     switch (cal.kind) {
       case ChannelKind::absolute:
-        f.ch_modulus[c] = cal.counts_per_rev;
-        f.ch_scale[c] = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
+        fc.modulus = cal.counts_per_rev;
+        fc.scale = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
         break;
       case ChannelKind::incremental:
-        f.ch_modulus[c] = std::ldexp(1.0, static_cast<int>(cal.counter_bits));
-        f.ch_scale[c] = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
+        fc.modulus = std::ldexp(1.0, static_cast<int>(cal.counter_bits));
+        fc.scale = cal.direction * kTwoPi / (cal.counts_per_rev * cal.gear_ratio);
         break;
       case ChannelKind::angle:
-        f.ch_modulus[c] = 0.0;  // not unwrapped
-        f.ch_scale[c] = cal.direction / cal.gear_ratio;
+        fc.modulus = 0.0;  // not unwrapped
+        fc.scale = cal.direction / cal.gear_ratio;
         break;
     }
     const FilterConfig& flt = cal.filter;
-    f.ch_tau[c] = flt.kind == FilterKind::lowpass ? 1.0 / (kTwoPi * flt.cutoff_hz)
-                  : flt.kind == FilterKind::one_euro ? 1.0 / (kTwoPi * flt.d_cutoff_hz)
-                                                     : 0.0;
-    f.ch_min_cutoff[c] = kTwoPi * flt.min_cutoff_hz;
-    f.ch_beta[c] = kTwoPi * flt.beta;
+    fc.zero = cal.zero_offset;
+    fc.tau = flt.kind == FilterKind::lowpass    ? 1.0 / (kTwoPi * flt.cutoff_hz)
+             : flt.kind == FilterKind::one_euro ? 1.0 / (kTwoPi * flt.d_cutoff_hz)
+                                                : 0.0;
+    fc.min_cutoff = kTwoPi * flt.min_cutoff_hz;
+    fc.beta = kTwoPi * flt.beta;
+    fc.kind = cal.kind;
+    fc.filter = flt.kind;
   }
 }
 
@@ -160,9 +172,9 @@ void PoseState::reset(const SkeletonModel& model) noexcept {
   }
   fast_half_angle.fill(0.0f);
   fast_joint.fill(0.0f);
-  fast_local.fill(0.0);
-  fast_world.fill(glm::dquat(1.0, 0.0, 0.0, 0.0));
-  fast_position.fill(glm::dvec3(0.0));
+  fast_world.fill(0.0);
+  for (std::size_t b = 0; b <= kMaxBones; ++b) fast_world[4 * b + 3] = 1.0;
+  fast_position.fill(0.0);
   counters = StepCounters{};
   last_step_ns = 0;
   first = true;

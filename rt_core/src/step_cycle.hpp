@@ -26,16 +26,19 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
                     Calibrate calibrate, Kinematics kinematics) noexcept {
   StepCounters& cnt = st.counters;
   ++cnt.cycles;
+  cnt.readings += readings.size();
+  // Counted in locals (kept in registers: the channel state's stores cannot alias them).
+  std::uint64_t unknown = 0, backward = 0, rejected = 0;
+  const std::size_t channels = model.channel_count;
   // 1. Readings, in arrival order (every sample counts for unwrapping rollovers).
   for (const Reading& r : readings) {
-    ++cnt.readings;
-    if (r.channel >= model.channel_count) {
-      ++cnt.unknown_channel_readings;
+    if (r.channel >= channels) {
+      ++unknown;
       continue;
     }
     ChannelState& cs = st.channels[r.channel];
     if (cs.seen && r.t_ns < cs.last_ns) {  // older than what the channel has: never moves it back
-      ++cnt.backward_readings;
+      ++backward;
       continue;
     }
     if ((r.flags & kReadingFault) != 0) {
@@ -43,31 +46,29 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
       continue;
     }
     if (!std::isfinite(r.value)) {
-      ++cnt.rejected_readings;
+      ++rejected;
       cs.faulted = true;
       continue;
     }
     calibrate(r.channel, cs, r.value, r.t_ns);
-    if (cs.faulted) ++cnt.rejected_readings;  // its calibration overflowed (not finite)
+    rejected += cs.faulted ? 1 : 0;  // its calibration overflowed (not finite)
   }
+  cnt.unknown_channel_readings += unknown;
+  cnt.backward_readings += backward;
+  cnt.rejected_readings += rejected;
 
   // 2. Channel health: 1 stale, 2 faulted.
   std::array<std::uint8_t, kMaxChannels> health;
-  cnt.stale_channels = 0;
-  cnt.faulted_channels = 0;
-  for (std::size_t c = 0; c < model.channel_count; ++c) {
+  std::uint32_t stale_channels = 0, faulted_channels = 0;
+  for (std::size_t c = 0; c < channels; ++c) {
     const ChannelState& cs = st.channels[c];
-    std::uint8_t h = 0;
-    if (!cs.seen || now_ns - cs.last_ns > model.channels[c].stale_timeout_ns) {
-      h |= 1;
-      ++cnt.stale_channels;
-    }
-    if (cs.faulted) {
-      h |= 2;
-      ++cnt.faulted_channels;
-    }
-    health[c] = h;
+    const bool stale = !cs.seen || now_ns - cs.last_ns > model.channels[c].stale_timeout_ns;
+    stale_channels += stale ? 1 : 0;
+    faulted_channels += cs.faulted ? 1 : 0;
+    health[c] = static_cast<std::uint8_t>((stale ? 1 : 0) | (cs.faulted ? 2 : 0));
   }
+  cnt.stale_channels = stale_channels;
+  cnt.faulted_channels = faulted_channels;
 
   // 3. Channel angles -> DOF values (terms sorted by DOF), 4. stale policy, limits.
   std::array<double, kMaxDofs> sum;
@@ -83,7 +84,7 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
     has_input[term.dof] = 1;
   }
   std::array<std::uint8_t, kMaxBones> flags{};
-  cnt.clamped_dofs = 0;
+  std::uint32_t clamped_dofs = 0;
   for (std::size_t j = 0; j < model.joint_count; ++j) {
     const JointDef& d = model.joints[j];
     std::uint8_t bf = 0;
@@ -97,8 +98,7 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
             st.dof_stale_from[i] = st.dof_last_good[i];
             st.dof_stale_since[i] = now_ns;
           }
-          if ((bad[i] & 1) != 0) bf |= kBoneStale;
-          if ((bad[i] & 2) != 0) bf |= kBoneFaulted;
+          bf |= static_cast<std::uint8_t>(((bad[i] & 1) != 0 ? kBoneStale : 0) | ((bad[i] & 2) != 0 ? kBoneFaulted : 0));
           if (d.stale == StalePolicy::hold) {
             v = st.dof_stale_from[i];
           } else {
@@ -112,19 +112,16 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
           st.dof_last_good[i] = v;
         }
       }
-      if (v < d.lower[k]) {
-        v = d.lower[k];
-        bf |= kBoneClamped;
-        ++cnt.clamped_dofs;
-      } else if (v > d.upper[k]) {
-        v = d.upper[k];
-        bf |= kBoneClamped;
-        ++cnt.clamped_dofs;
-      }
+      // The limits, without a branch (a NaN stays NaN, as no comparison holds).
+      const bool low = v < d.lower[k], high = v > d.upper[k];
+      v = low ? d.lower[k] : high ? d.upper[k] : v;
+      clamped_dofs += low || high ? 1 : 0;
+      bf = static_cast<std::uint8_t>(bf | (low || high ? kBoneClamped : 0));
       st.dof[i] = v;
     }
     flags[d.bone] = bf;
   }
+  cnt.clamped_dofs = clamped_dofs;
 
   const double dt = st.first ? 0.0 : static_cast<double>(now_ns - st.last_step_ns) * 1e-9;
   kinematics(model, st);

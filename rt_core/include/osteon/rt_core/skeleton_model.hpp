@@ -67,13 +67,24 @@ struct FastKinematics {
   alignas(64) std::array<double, kMaxBones> rest_y{};
   alignas(64) std::array<double, kMaxBones> rest_z{};
   std::array<std::uint8_t, kMaxBones> parent{};              // kMaxBones for a root (the identity)
-  // The fast path's calibration constants per channel (the zero offset is read from
-  // SkeletonModel::channels, which a calibration reload changes):
-  std::array<double, kMaxChannels> ch_modulus{};   // unwrapping: counts per turn (absolute), 2^bits (incremental)
-  std::array<double, kMaxChannels> ch_scale{};     // radians per count after the zero (per radian for kind angle)
-  std::array<double, kMaxChannels> ch_tau{};       // lowpass: 1 / (2 pi cutoff); one_euro: 1 / (2 pi d_cutoff)
-  std::array<double, kMaxChannels> ch_min_cutoff{};  // one_euro: 2 pi min_cutoff
-  std::array<double, kMaxChannels> ch_beta{};      // one_euro: 2 pi beta
+  // The rest offset v (rest_local_position) as x, y, z, 0 per bone, and 2 v permuted (z, x, y, 0)
+  // and (y, z, x, 0) for the chain's cross product.
+  alignas(64) std::array<double, 4 * kMaxBones> offset{};
+  alignas(64) std::array<double, 4 * kMaxBones> offset2_zxy{};
+  alignas(64) std::array<double, 4 * kMaxBones> offset2_yzx{};
+  // The fast path's calibration constants, one cache line per channel (derived from
+  // SkeletonModel::channels by build_skeleton_model and again by apply_calibration).
+  struct Channel {
+    double modulus = 0.0;     // unwrapping: counts per turn (absolute), 2^bits (incremental)
+    double scale = 0.0;       // radians per count after the zero (per radian for kind angle)
+    double zero = 0.0;        // the zero offset
+    double tau = 0.0;         // lowpass: 1 / (2 pi cutoff); one_euro: 1 / (2 pi d_cutoff)
+    double min_cutoff = 0.0;  // one_euro: 2 pi min_cutoff
+    double beta = 0.0;        // one_euro: 2 pi beta
+    ChannelKind kind = ChannelKind::absolute;
+    FilterKind filter = FilterKind::none;
+  };
+  alignas(64) std::array<Channel, kMaxChannels> channel{};
 };
 
 struct SkeletonModel {

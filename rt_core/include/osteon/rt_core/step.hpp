@@ -116,9 +116,8 @@ struct PoseState {
   // is the identity, the "parent" of a root).
   alignas(64) std::array<float, 3 * kMaxBones> fast_half_angle{};  // reduced to [-pi/2, pi/2]
   alignas(64) std::array<float, 4 * kMaxBones> fast_joint{};       // w, x, y, z blocks of kMaxBones
-  alignas(64) std::array<double, 4 * kMaxBones> fast_local{};      // w, x, y, z blocks of kMaxBones
-  std::array<glm::dquat, kMaxBones + 1> fast_world{};
-  std::array<glm::dvec3, kMaxBones + 1> fast_position{};
+  alignas(64) std::array<double, 4 * (kMaxBones + 1)> fast_world{};     // the chain: x, y, z, w per bone
+  alignas(64) std::array<double, 4 * (kMaxBones + 1)> fast_position{};  // x, y, z, 0 per bone
 
   PoseState() = default;
   explicit PoseState(const SkeletonModel& model, StepOptions opts = {}) noexcept : options(opts) { reset(model); }
