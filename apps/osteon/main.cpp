@@ -19,6 +19,7 @@
 #include <osteon/bridge/pipeline.hpp>
 #include <osteon/bridge/service_notify.hpp>
 #include <osteon/rt_core/clock.hpp>
+#include <osteon/rt_core/step.hpp>
 #include <osteon/hil_mocks/mock_mannequin_transports.hpp>
 
 #include <osteon/anatomy/frames.hpp>
@@ -527,7 +528,12 @@ int run_replay_cmd(const std::string& dir, const std::string& config, double spe
 int main(int argc, char** argv) {
   CLI::App app{"osteon: a patient mannequin drives the virtual skeleton"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary + "\n" + OSTEON_DDS_SUMMARY);
+  // The cycle's fast path: the build this CPU runs, of those compiled in (rt_core's step.hpp).
+  std::string fast_path = std::string("Fast path: ") + osteon::fast_variant().name + " (compiled:";
+  for (const auto& v : osteon::fast_step_variants()) fast_path += std::string(" ") + v.name;
+  fast_path += ")";
+  app.set_version_flag("--version", std::string("osteon 0.1.0\n") + osteon::kOutputsBuildSummary + "\n" + OSTEON_DDS_SUMMARY +
+                                        "\n" + fast_path);
 
   FramesArgs fa;
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");

@@ -71,6 +71,11 @@ void precompute_fast_kinematics(SkeletonModel& m) noexcept {
       f.axis_z[slot] = static_cast<float>(d.axes[k].z);
       f.dof_slot[d.first_dof + k] = static_cast<std::uint16_t>(slot);
       f.dof_neutral[d.first_dof + k] = d.neutral[k];
+      f.dof_lower[d.first_dof + k] = d.lower[k];
+      f.dof_upper[d.first_dof + k] = d.upper[k];
+      f.dof_return_time_ns[d.first_dof + k] = static_cast<double>(d.return_time_ns);
+      f.dof_bone[d.first_dof + k] = static_cast<std::uint8_t>(d.bone);
+      f.dof_hold[d.first_dof + k] = d.stale == StalePolicy::hold ? 1 : 0;
     }
   }
   for (std::size_t b = 0; b < m.bone_count; ++b) {

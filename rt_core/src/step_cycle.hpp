@@ -83,43 +83,39 @@ StepStatus run_step(const SkeletonModel& model, PoseState& st, std::span<const R
     bad[term.dof] |= health[term.channel];
     has_input[term.dof] = 1;
   }
+  // Per DOF, in one flat loop over the model's per-DOF constants (SkeletonModel::fast).
+  const FastKinematics& f = model.fast;
   std::array<std::uint8_t, kMaxBones> flags{};
   std::uint32_t clamped_dofs = 0;
-  for (std::size_t j = 0; j < model.joint_count; ++j) {
-    const JointDef& d = model.joints[j];
+  for (std::size_t i = 0; i < model.dof_count; ++i) {
+    double v = f.dof_neutral[i];
     std::uint8_t bf = 0;
-    for (std::size_t k = 0; k < d.dofs; ++k) {
-      const std::size_t i = d.first_dof + k;
-      double v = d.neutral[k];
-      if (has_input[i]) {
-        if (bad[i] != 0) {
-          if (!st.dof_stale[i]) {
-            st.dof_stale[i] = 1;
-            st.dof_stale_from[i] = st.dof_last_good[i];
-            st.dof_stale_since[i] = now_ns;
-          }
-          bf |= static_cast<std::uint8_t>(((bad[i] & 1) != 0 ? kBoneStale : 0) | ((bad[i] & 2) != 0 ? kBoneFaulted : 0));
-          if (d.stale == StalePolicy::hold) {
-            v = st.dof_stale_from[i];
-          } else {
-            const double f = std::min(1.0, static_cast<double>(now_ns - st.dof_stale_since[i]) /
-                                               static_cast<double>(d.return_time_ns));
-            v = st.dof_stale_from[i] + f * (d.neutral[k] - st.dof_stale_from[i]);
-          }
-        } else {
-          st.dof_stale[i] = 0;
-          v = sum[i];
-          st.dof_last_good[i] = v;
+    if (has_input[i]) {
+      if (bad[i] != 0) {
+        if (!st.dof_stale[i]) {
+          st.dof_stale[i] = 1;
+          st.dof_stale_from[i] = st.dof_last_good[i];
+          st.dof_stale_since[i] = now_ns;
         }
+        bf = static_cast<std::uint8_t>(((bad[i] & 1) != 0 ? kBoneStale : 0) | ((bad[i] & 2) != 0 ? kBoneFaulted : 0));
+        if (f.dof_hold[i] != 0) {
+          v = st.dof_stale_from[i];
+        } else {
+          const double r = std::min(1.0, static_cast<double>(now_ns - st.dof_stale_since[i]) / f.dof_return_time_ns[i]);
+          v = st.dof_stale_from[i] + r * (f.dof_neutral[i] - st.dof_stale_from[i]);
+        }
+      } else {
+        st.dof_stale[i] = 0;
+        v = sum[i];
+        st.dof_last_good[i] = v;
       }
-      // The limits, without a branch (a NaN stays NaN, as no comparison holds).
-      const bool low = v < d.lower[k], high = v > d.upper[k];
-      v = low ? d.lower[k] : high ? d.upper[k] : v;
-      clamped_dofs += low || high ? 1 : 0;
-      bf = static_cast<std::uint8_t>(bf | (low || high ? kBoneClamped : 0));
-      st.dof[i] = v;
     }
-    flags[d.bone] = bf;
+    // The limits, without a branch (a NaN stays NaN, as no comparison holds).
+    const bool low = v < f.dof_lower[i], high = v > f.dof_upper[i];
+    v = low ? f.dof_lower[i] : high ? f.dof_upper[i] : v;
+    clamped_dofs += low || high ? 1 : 0;
+    flags[f.dof_bone[i]] |= static_cast<std::uint8_t>(bf | (low || high ? kBoneClamped : 0));
+    st.dof[i] = v;
   }
   cnt.clamped_dofs = clamped_dofs;
 

@@ -46,18 +46,6 @@ static_assert(sizeof(glm::dvec3) == 3 * sizeof(double) && offsetof(BonePose, ori
 
 namespace {
 
-// q = q * (c, u): a quaternion times the rotation (cos, sin * axis) of one DOF.
-inline void mul_axis(float& w, float& x, float& y, float& z, float c, float ux, float uy, float uz) noexcept {
-  const float nw = w * c - x * ux - y * uy - z * uz;
-  const float nx = w * ux + x * c + y * uz - z * uy;
-  const float ny = w * uy - x * uz + y * c + z * ux;
-  const float nz = w * uz + x * uy - y * ux + z * c;
-  w = nw;
-  x = nx;
-  y = ny;
-  z = nz;
-}
-
 }  // namespace
 
 namespace {
@@ -71,19 +59,15 @@ void reduce_pass(const double* __restrict q, const double* __restrict neutral, f
   for (std::size_t i = 0; i < dofs; ++i) out[i] = static_cast<float>(reduce_mod_pi(0.5 * (q[i] - neutral[i])));
 }
 
-// 2. Joint rotations in float: (c0, s0 a0) * (c1, s1 a1) * (c2, s2 a2).
+// 2. Joint rotations in float (start_halfangle, mul_halfangle: fast_math.hpp).
 void joint_pass(const float* __restrict h, const float* __restrict ax, const float* __restrict ay,
                 const float* __restrict az, float* __restrict jw, float* __restrict jx, float* __restrict jy,
                 float* __restrict jz, std::size_t n) noexcept {
   for (std::size_t b = 0; b < n; ++b) {
-    float s = 0.0f, c = 1.0f;
-    sincos_halfpi_f(h[b], s, c);
-    float w = c, x = s * ax[b], y = s * ay[b], z = s * az[b];
-    // Slots 1 and 2, written out.
-    sincos_halfpi_f(h[kMaxBones + b], s, c);
-    mul_axis(w, x, y, z, c, s * ax[kMaxBones + b], s * ay[kMaxBones + b], s * az[kMaxBones + b]);
-    sincos_halfpi_f(h[2 * kMaxBones + b], s, c);
-    mul_axis(w, x, y, z, c, s * ax[2 * kMaxBones + b], s * ay[2 * kMaxBones + b], s * az[2 * kMaxBones + b]);
+    float w, x, y, z;
+    start_halfangle(w, x, y, z, h[b], ax[b], ay[b], az[b]);
+    mul_halfangle(w, x, y, z, h[kMaxBones + b], ax[kMaxBones + b], ay[kMaxBones + b], az[kMaxBones + b]);
+    mul_halfangle(w, x, y, z, h[2 * kMaxBones + b], ax[2 * kMaxBones + b], ay[2 * kMaxBones + b], az[2 * kMaxBones + b]);
     jw[b] = w;
     jx[b] = x;
     jy[b] = y;
@@ -264,7 +248,8 @@ inline void calibrate_fast(const FastKinematics::Channel& f, ChannelState& s, do
     }
   }
   // Not finite (an absurd but finite raw value overflowed): a fault, the state unchanged.
-  if (!std::isfinite(u) || !std::isfinite(angle) || !std::isfinite(filtered) || !std::isfinite(speed)) {
+  // x - x is 0 for a finite x and NaN for an infinite or NaN one: one test for the four.
+  if (!((u - u) + (angle - angle) + (filtered - filtered) + (speed - speed) == 0.0)) {
     s.faulted = true;
     return;
   }

@@ -7,10 +7,13 @@
 #include "../rt_core/model64.hpp"
 #include "../rt_core/test_model.hpp"
 
+#include <osteon/rt_core/fast_math.hpp>
+
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <experimental/simd>
 #include <map>
 
 namespace {
@@ -84,6 +87,125 @@ void run_fk(benchmark::State& state, osteon::StepPath path) {
 }
 void BM_StepForwardKinematicsOnly(benchmark::State& state) { run_fk(state, osteon::StepPath::fast); }
 void BM_StepForwardKinematicsOnlyReference(benchmark::State& state) { run_fk(state, osteon::StepPath::reference); }
+
+// Each build of the fast path that this CPU runs (osteon::fast_step_variants(): "avx2-fma" and
+// "baseline" on x86-64), whatever step() chose: range(1) is its index.
+void BM_StepVariant(benchmark::State& state) {
+  const auto variants = osteon::fast_step_variants();
+  const auto index = static_cast<std::size_t>(state.range(1));
+  if (index >= variants.size() || !variants[index].supported) {
+    state.SkipWithError("no such variant on this CPU");
+    return;
+  }
+  const auto& v = variants[index];
+  state.SetLabel(v.name);
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  Script script(m);
+  auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
+  std::int64_t t = 0;
+  std::size_t i = 0;
+  for (auto _ : state) {
+    t += 1'000'000;
+    auto& r = script.cycles[i++ & 1023];
+    for (auto& x : r) x.t_ns = t;
+    benchmark::DoNotOptimize(v.step(m, *st, r, t));
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+void BM_StepForwardKinematicsOnlyVariant(benchmark::State& state) {
+  const auto variants = osteon::fast_step_variants();
+  const auto index = static_cast<std::size_t>(state.range(1));
+  if (index >= variants.size() || !variants[index].supported) {
+    state.SkipWithError("no such variant on this CPU");
+    return;
+  }
+  const auto& v = variants[index];
+  state.SetLabel(v.name);
+  const auto& m = get_model(static_cast<int>(state.range(0)));
+  auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
+  for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
+  for (auto _ : state) {
+    v.forward_kinematics(m, *st);
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// ---- which SIMD: the joint rotations (the fast path's float pass) two ways ---------------
+// The same arithmetic (start_halfangle, mul_halfangle from fast_math.hpp) over 64 bones with
+// three DOF slots each: a plain loop over floats that GCC vectorises (what step_fast.cpp does),
+// and GCC 12's std::experimental::native_simd<float>. Both at this binary's instruction set
+// (x86-64's baseline here: 4 lanes of SSE).
+struct JointSlots {
+  static constexpr std::size_t kBones = 64;
+  alignas(64) std::array<float, 3 * kBones> h{}, ax{}, ay{}, az{};
+  alignas(64) std::array<float, kBones> w{}, x{}, y{}, z{};
+  JointSlots() {
+    for (std::size_t i = 0; i < 3 * kBones; ++i) {
+      h[i] = static_cast<float>(std::sin(0.7 * static_cast<double>(i)));
+      const glm::dvec3 a = glm::normalize(glm::dvec3(std::cos(1.3 * static_cast<double>(i)), 0.5, std::sin(static_cast<double>(i))));
+      ax[i] = static_cast<float>(a.x);
+      ay[i] = static_cast<float>(a.y);
+      az[i] = static_cast<float>(a.z);
+    }
+  }
+};
+
+[[gnu::noinline]] void joint_rotations_plain(const float* __restrict h, const float* __restrict ax,
+                                             const float* __restrict ay, const float* __restrict az, float* __restrict w,
+                                             float* __restrict x, float* __restrict y, float* __restrict z) {
+  constexpr std::size_t n = JointSlots::kBones;
+  for (std::size_t b = 0; b < n; ++b) {
+    float qw, qx, qy, qz;
+    osteon::start_halfangle(qw, qx, qy, qz, h[b], ax[b], ay[b], az[b]);
+    osteon::mul_halfangle(qw, qx, qy, qz, h[n + b], ax[n + b], ay[n + b], az[n + b]);
+    osteon::mul_halfangle(qw, qx, qy, qz, h[2 * n + b], ax[2 * n + b], ay[2 * n + b], az[2 * n + b]);
+    w[b] = qw;
+    x[b] = qx;
+    y[b] = qy;
+    z[b] = qz;
+  }
+}
+
+[[gnu::noinline]] void joint_rotations_simd(JointSlots& j) {
+  namespace stdx = std::experimental;
+  using V = stdx::native_simd<float>;
+  constexpr std::size_t n = JointSlots::kBones;
+  const auto load = [](const float* p) { return V(p, stdx::vector_aligned); };
+  for (std::size_t b = 0; b < n; b += V::size()) {
+    V qw, qx, qy, qz;
+    osteon::start_halfangle(qw, qx, qy, qz, load(&j.h[b]), load(&j.ax[b]), load(&j.ay[b]), load(&j.az[b]));
+    osteon::mul_halfangle(qw, qx, qy, qz, load(&j.h[n + b]), load(&j.ax[n + b]), load(&j.ay[n + b]), load(&j.az[n + b]));
+    osteon::mul_halfangle(qw, qx, qy, qz, load(&j.h[2 * n + b]), load(&j.ax[2 * n + b]), load(&j.ay[2 * n + b]),
+                          load(&j.az[2 * n + b]));
+    qw.copy_to(&j.w[b], stdx::vector_aligned);
+    qx.copy_to(&j.x[b], stdx::vector_aligned);
+    qy.copy_to(&j.y[b], stdx::vector_aligned);
+    qz.copy_to(&j.z[b], stdx::vector_aligned);
+  }
+}
+
+void BM_JointRotationsPlainLoop(benchmark::State& state) {
+  JointSlots j;
+  for (auto _ : state) {
+    joint_rotations_plain(j.h.data(), j.ax.data(), j.ay.data(), j.az.data(), j.w.data(), j.x.data(), j.y.data(), j.z.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(JointSlots::kBones) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+void BM_JointRotationsExperimentalSimd(benchmark::State& state) {
+  JointSlots j;
+  for (auto _ : state) {
+    joint_rotations_simd(j);
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(JointSlots::kBones) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
 
 // ---- the naive baseline ----------------------------------------------------------------
 
@@ -192,6 +314,10 @@ BENCHMARK(BM_StepWithOutput)->ArgsProduct({{13, 64}, {osteon::kOutputMatrices, o
                                                     osteon::kOutputDualQuaternion, osteon::kOutputAngularVelocity}});
 BENCHMARK(BM_StepForwardKinematicsOnlyReference)->Arg(13)->Arg(64);
 BENCHMARK(BM_StepForwardKinematicsOnly)->Arg(13)->Arg(64);
+BENCHMARK(BM_StepVariant)->ArgsProduct({{13, 64}, {0, 1}});
+BENCHMARK(BM_StepForwardKinematicsOnlyVariant)->ArgsProduct({{13, 64}, {0, 1}});
+BENCHMARK(BM_JointRotationsPlainLoop);
+BENCHMARK(BM_JointRotationsExperimentalSimd);
 BENCHMARK(BM_Naive)->Arg(13)->Arg(64);
 BENCHMARK(BM_StepLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_NaiveLatency)->Arg(13)->Arg(64)->Iterations(1)->Unit(benchmark::kMillisecond);

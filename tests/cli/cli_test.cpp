@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 #include <osteon/rt_core/calibration.hpp>
+#include <osteon/rt_core/step.hpp>
 
 #include <array>
 #include <cstdio>
@@ -638,6 +639,7 @@ TEST(CliConfig, CheckPrintRoundTripsTheDdsOutputTableAndNamesItsBadKeys) {
   EXPECT_NE(e.err.find(f + ":" + std::to_string(lines + 5) + ": key 'outputs.dds.colour'"), std::string::npos) << e.err;
   const Outcome v = run("--version", dir);
   EXPECT_NE(v.out.find("DDS output: "), std::string::npos) << v.out;
+  EXPECT_NE(v.out.find("Fast path: " + std::string(osteon::fast_variant().name) + " (compiled:"), std::string::npos) << v.out;
 }
 
 TEST(CliConfig, RunPublishesTheOutputsOfItsConfigAndAFlagOverridesItsTable) {

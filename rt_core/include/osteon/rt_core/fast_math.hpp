@@ -53,11 +53,45 @@ namespace osteon {
 // evaluation the measured error against double std::sin / std::cos over 2^20 points of
 // [-pi/2, pi/2] is below 1.2e-7 (tests/rt_core/step_accuracy_test.cpp pins 2.4e-7, i.e. two
 // float epsilons). Branch-free and inline, so GCC vectorises the loops that call it.
-inline void sincos_halfpi_f(float r, float& s, float& c) noexcept {
-  const float z = r * r;
-  s = r + r * z * (-0.16666658222675323f + z * (0.008333049714565277f + z * (-0.0001980901724891737f + z * 2.6051077384181553e-06f)));
-  c = 1.0f + z * (-0.5f + z * (0.04166663438081741f + z * (-0.0013888360699638724f +
-                                                               z * (2.4760109226917848e-05f + z * -2.6050656742881984e-07f))));
+// V is float, or a SIMD type of floats (std::experimental::simd<float>).
+template <class V>
+inline void sincos_halfpi(V r, V& s, V& c) noexcept {
+  const V z = r * r;
+  s = r + r * z * (V(-0.16666658222675323f) + z * (V(0.008333049714565277f) + z * (V(-0.0001980901724891737f) + z * V(2.6051077384181553e-06f))));
+  c = V(1.0f) + z * (V(-0.5f) + z * (V(0.04166663438081741f) + z * (V(-0.0013888360699638724f) +
+                                                                   z * (V(2.4760109226917848e-05f) + z * V(-2.6050656742881984e-07f)))));
+}
+inline void sincos_halfpi_f(float r, float& s, float& c) noexcept { sincos_halfpi(r, s, c); }
+
+// The fast path's joint rotation from the reduced half angles h of its three DOF slots and
+// their unit axes (an unused slot: angle 0, any axis) is (c0, s0 a0) (c1, s1 a1) (c2, s2 a2),
+// with (c, s) = (cos h, sin h): start_halfangle, then mul_halfangle twice. Written once for
+// float (step_fast.cpp calls them per bone in a loop GCC vectorises) and for SIMD types of
+// floats (the benchmarks compare the two).
+// q = q (c, s a): a quaternion times the rotation of one more DOF slot.
+template <class V>
+inline void mul_halfangle(V& w, V& x, V& y, V& z, V h, V ax, V ay, V az) noexcept {
+  V s, c;
+  sincos_halfpi(h, s, c);
+  const V ux = s * ax, uy = s * ay, uz = s * az;
+  const V nw = w * c - x * ux - y * uy - z * uz;
+  const V nx = w * ux + x * c + y * uz - z * uy;
+  const V ny = w * uy - x * uz + y * c + z * ux;
+  const V nz = w * uz + x * uy - y * ux + z * c;
+  w = nw;
+  x = nx;
+  y = ny;
+  z = nz;
+}
+// The first slot: q = (c, s a).
+template <class V>
+inline void start_halfangle(V& w, V& x, V& y, V& z, V h, V ax, V ay, V az) noexcept {
+  V s, c;
+  sincos_halfpi(h, s, c);
+  w = c;
+  x = s * ax;
+  y = s * ay;
+  z = s * az;
 }
 
 // x reduced modulo pi into [-pi/2, pi/2], in double (Cody-Waite with a 33-bit high part of pi:

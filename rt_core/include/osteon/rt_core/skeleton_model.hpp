@@ -62,6 +62,11 @@ struct FastKinematics {
   alignas(64) std::array<float, 3 * kMaxBones> axis_z{};
   std::array<std::uint16_t, kMaxDofs> dof_slot{};           // DOF i -> its slot
   std::array<double, kMaxDofs> dof_neutral{};               // DOF i's neutral value
+  std::array<double, kMaxDofs> dof_lower{};                 // ... its limits
+  std::array<double, kMaxDofs> dof_upper{};
+  std::array<double, kMaxDofs> dof_return_time_ns{};        // ... its joint's stale return time (ns)
+  std::array<std::uint8_t, kMaxDofs> dof_bone{};            // ... its joint's bone
+  std::array<std::uint8_t, kMaxDofs> dof_hold{};            // ... 1: its joint's stale policy is hold
   alignas(64) std::array<double, kMaxBones> rest_w{};        // rest local rotation (double)
   alignas(64) std::array<double, kMaxBones> rest_x{};
   alignas(64) std::array<double, kMaxBones> rest_y{};
