@@ -256,7 +256,7 @@ TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
     std::mt19937_64 g(99);
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     std::vector<double> raw(m.channel_count, 0.0);
-    std::size_t faults = 0, rollovers = 0, backward = 0;
+    std::uint64_t faults = 0, rollovers = 0, backward = 0;
     double worst_value = 0.0, worst_speed = 0.0;
     for (int cycle = 1; cycle <= 20'000; ++cycle) {
       const std::int64_t t = cycle * 1'000'000LL;
@@ -312,9 +312,10 @@ TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
       backward = b.backward_readings;
     }
     for (std::size_t c = 0; c < m.channel_count; ++c) rollovers += ref->channels[c].rollovers;
-    std::printf("[fast (%s) calibration] 20,000 cycles of 9 channels: %zu rollovers, %zu rejected, %zu backward; "
+    std::printf("[fast (%s) calibration] 20,000 cycles of 9 channels: %llu rollovers, %llu rejected, %llu backward; "
                 "worst relative difference %.3g (values), %.3g (speed)\n",
-                variant.name, rollovers, faults, backward, worst_value, worst_speed);
+                variant.name, static_cast<unsigned long long>(rollovers), static_cast<unsigned long long>(faults),
+                static_cast<unsigned long long>(backward), worst_value, worst_speed);
     EXPECT_GT(rollovers, 1000u);  // the cases really happened
     EXPECT_GT(faults, 20u);
     EXPECT_GT(backward, 50u);
