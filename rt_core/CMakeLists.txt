@@ -10,20 +10,27 @@ add_library(osteon::rt_core ALIAS osteon_rt_core)
 set_source_files_properties(src/step_fast.cpp PROPERTIES COMPILE_OPTIONS
   "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math")
 # On x86-64 the fast path is compiled a second time for AVX2 + FMA (chosen at run time when the
-# CPU has both; Debian's amd64 baseline is SSE2). aarch64 (NEON) and armhf have one build, and
-# so has a Debug build (at -O0 nothing is inlined, see the check below).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
-  target_sources(osteon_rt_core PRIVATE src/step_fast_avx2.cpp)
-  set_source_files_properties(src/step_fast_avx2.cpp PROPERTIES COMPILE_OPTIONS
-    "$<$<NOT:$<CONFIG:Debug>>:-O3>;-fno-trapping-math;-mavx2;-mfma")
+# CPU has both; Debian's amd64 baseline is SSE2). aarch64 (NEON) and armhf have one build.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  # An object library of its own, whose object the check below finds by generator expression,
+  # built at -O3 in every configuration, Debug included: the check needs everything inlined.
+  add_library(osteon_step_avx2 OBJECT src/step_fast_avx2.cpp)
+  target_compile_options(osteon_step_avx2 PRIVATE -O3 -fno-trapping-math -mavx2 -mfma)
+  target_include_directories(osteon_step_avx2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(osteon_step_avx2 PRIVATE glm::glm)
+  target_compile_definitions(osteon_step_avx2 PRIVATE GLM_FORCE_RADIANS GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)
+  target_compile_features(osteon_step_avx2 PRIVATE cxx_std_23)
+  set_target_properties(osteon_step_avx2 PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  osteon_target_warnings(osteon_step_avx2)
+  target_sources(osteon_rt_core PRIVATE $<TARGET_OBJECTS:osteon_step_avx2>)
   set_source_files_properties(src/step.cpp PROPERTIES COMPILE_DEFINITIONS OSTEON_STEP_AVX2=1)
   # An inline function with external linkage (a template of glm or the standard library) that
   # the AVX2 object defined would be a candidate for every caller in the program: the linker
   # keeps one copy, possibly the AVX2 one, and a CPU without AVX2 would then fault in baseline
-  # code. The check fails the build when the object defines any such weak symbol.
+  # code. A dynamic initializer in it would run AVX2 code at load time on every CPU. The check
+  # fails the build when the object defines either.
   add_custom_command(TARGET osteon_rt_core POST_BUILD
-    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
-            -DOBJECT=${CMAKE_CURRENT_BINARY_DIR}/CMakeFiles/osteon_rt_core.dir/src/step_fast_avx2.cpp.o
+    COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} "-DOBJECT=$<TARGET_OBJECTS:osteon_step_avx2>"
             -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_weak_symbols.cmake
     VERBATIM)
 endif()

@@ -111,6 +111,7 @@ void precompute_fast_kinematics(SkeletonModel& m) noexcept {
                                                 : 0.0;
     fc.min_cutoff = kTwoPi * flt.min_cutoff_hz;
     fc.beta = kTwoPi * flt.beta;
+    fc.overflow_factor = cal.kind == ChannelKind::angle ? 1.0 : kTwoPi;
     fc.kind = cal.kind;
     fc.filter = flt.kind;
   }

@@ -29,6 +29,7 @@
 #include "step_cycle.hpp"
 
 #include <cstddef>
+#include <limits>
 #if defined(__AVX2__) && defined(__FMA__)
 #include <immintrin.h>
 #endif
@@ -43,10 +44,6 @@ namespace osteon::OSTEON_STEP_VARIANT {
 static_assert(sizeof(glm::dquat) == 4 * sizeof(double) && offsetof(glm::dquat, x) == 0 &&
               offsetof(glm::dquat, w) == 3 * sizeof(double));
 static_assert(sizeof(glm::dvec3) == 3 * sizeof(double) && offsetof(BonePose, orientation) == sizeof(glm::dvec3));
-
-namespace {
-
-}  // namespace
 
 namespace {
 
@@ -231,7 +228,12 @@ inline void calibrate_fast(const FastKinematics::Channel& f, ChannelState& s, do
       u = s.unwrapped + d;
     }
   }
-  const double angle = (u - f.zero) * f.scale;
+  // The reference computes direction * 2 pi * (u - zero) / (counts * gear): where its 2 pi (u -
+  // zero) overflows (a huge incremental count), so must this (f.overflow_factor: 2 pi; 1 for
+  // kind angle, whose reference divides by the gear), or an absurd first reading would be taken.
+  const double du = u - f.zero;
+  const double wide = du * f.overflow_factor;
+  const double angle = du * f.scale;
   double filtered = s.filtered;
   double speed = s.speed;
   const double dt = static_cast<double>(t_ns - s.last_ns) * 1e-9;
@@ -244,12 +246,15 @@ inline void calibrate_fast(const FastKinematics::Channel& f, ChannelState& s, do
     } else {  // One Euro: the speed's low-pass, then the value's at a cutoff rising with it
       speed += dt / (dt + f.tau) * ((angle - filtered) / dt - speed);
       const double k = (f.min_cutoff + f.beta * std::abs(speed)) * dt;  // 2 pi cutoff dt
-      filtered += k / (k + 1.0) * (angle - filtered);
+      // k / (k + 1), and 1 for an infinite k (inf / inf would be NaN; the reference's time
+      // constant is then 0 and its coefficient 1).
+      const double alpha = k <= std::numeric_limits<double>::max() ? k / (k + 1.0) : 1.0;
+      filtered += alpha * (angle - filtered);
     }
   }
   // Not finite (an absurd but finite raw value overflowed): a fault, the state unchanged.
   // x - x is 0 for a finite x and NaN for an infinite or NaN one: one test for the four.
-  if (!((u - u) + (angle - angle) + (filtered - filtered) + (speed - speed) == 0.0)) {
+  if (!((wide - wide) + (angle - angle) + (filtered - filtered) + (speed - speed) == 0.0)) {
     s.faulted = true;
     return;
   }

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <stdexcept>
 #include <random>
 
 namespace {
@@ -207,7 +208,9 @@ TEST(StepAccuracy, WholeCyclesOnBothPathsAgree) {
 // that overflow the filter are a fault and leave the channel as it was). The bookkeeping (seen,
 // faulted, rollovers, last raw value and time, the step's counters and status) is equal; the
 // values agree to rounding.
-TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
+// 9 channels on 3 ball joints: absolute, incremental (12 bits) and angle, each without a filter,
+// with the low-pass and with the One Euro filter, with gears and directions.
+std::unique_ptr<SkeletonModel> calibration_kinds_model() {
   std::vector<osteon::BoneRest> bones;
   osteon::RigConfig rig;
   rig.source = "calibration kinds";
@@ -245,8 +248,48 @@ TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
     rig.joints.push_back(j);
   }
   auto built = osteon::build_skeleton_model(bones, rig);
-  ASSERT_TRUE(built) << built.error().message;
-  const SkeletonModel& m = *built;
+  if (!built) throw std::runtime_error(built.error().message);
+  return std::make_unique<SkeletonModel>(std::move(*built));
+}
+
+// Both paths' channel state, counters, DOFs and flags after a cycle: equal bookkeeping, values
+// to rounding (the speed: a difference quotient, see below).
+void expect_same_cycle(const SkeletonModel& m, const PoseState& fast, const PoseState& ref, double& worst_value,
+                       double& worst_speed) {
+  const auto& a = fast.counters;
+  const auto& b = ref.counters;
+  ASSERT_EQ(a.rejected_readings, b.rejected_readings);
+  ASSERT_EQ(a.backward_readings, b.backward_readings);
+  ASSERT_EQ(a.unknown_channel_readings, b.unknown_channel_readings);
+  ASSERT_EQ(a.stale_channels, b.stale_channels);
+  ASSERT_EQ(a.faulted_channels, b.faulted_channels);
+  ASSERT_EQ(a.clamped_dofs, b.clamped_dofs);
+  for (std::size_t bone = 0; bone < m.bone_count; ++bone) ASSERT_EQ(fast.bones[bone].flags, ref.bones[bone].flags);
+  for (std::size_t c = 0; c < m.channel_count; ++c) {
+    const auto& x = fast.channels[c];
+    const auto& y = ref.channels[c];
+    SCOPED_TRACE(testing::Message() << "channel " << m.channel_names[c]);
+    ASSERT_EQ(x.seen, y.seen);
+    ASSERT_EQ(x.faulted, y.faulted);
+    ASSERT_EQ(x.rollovers, y.rollovers);
+    ASSERT_EQ(x.last_raw, y.last_raw);
+    ASSERT_EQ(x.last_ns, y.last_ns);
+    const auto diff = [](double p, double q) { return std::abs(p - q) / std::max(1.0, std::abs(q)); };
+    worst_value = std::max({worst_value, diff(x.unwrapped, y.unwrapped), diff(x.angle, y.angle), diff(x.filtered, y.filtered)});
+    worst_speed = std::max(worst_speed, diff(x.speed, y.speed));
+    // Values to 1e-12; the speed is a difference quotient over dt (down to 1 us here), so an
+    // angle's last bit becomes 1e-10 rad/s of speed.
+    ASSERT_LE(diff(x.unwrapped, y.unwrapped), 1e-12);
+    ASSERT_LE(diff(x.angle, y.angle), 1e-12);
+    ASSERT_LE(diff(x.filtered, y.filtered), 1e-12);
+    ASSERT_LE(diff(x.speed, y.speed), 1e-8);
+  }
+  for (std::size_t i = 0; i < m.dof_count; ++i) ASSERT_NEAR(fast.dof[i], ref.dof[i], 1e-12);
+}
+
+TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
+  const auto model = calibration_kinds_model();
+  const SkeletonModel& m = *model;
   ASSERT_EQ(m.channel_count, 9u);
   for (const auto& variant : osteon::fast_step_variants()) {
     if (!variant.supported) continue;
@@ -283,31 +326,12 @@ TEST(StepAccuracy, FastCalibrationMatchesTheReferenceOnEveryKindAndFilter) {
       const auto sf = variant.step(m, *fast, readings, t);
       const auto sr = osteon::step_reference(m, *ref, readings, t);
       ASSERT_EQ(sf, sr) << "cycle " << cycle;
-      const auto& a = fast->counters;
-      const auto& b = ref->counters;
-      ASSERT_EQ(a.rejected_readings, b.rejected_readings) << "cycle " << cycle;
-      ASSERT_EQ(a.backward_readings, b.backward_readings);
-      ASSERT_EQ(a.stale_channels, b.stale_channels);
-      ASSERT_EQ(a.faulted_channels, b.faulted_channels);
-      for (std::size_t c = 0; c < m.channel_count; ++c) {
-        const auto& x = fast->channels[c];
-        const auto& y = ref->channels[c];
-        SCOPED_TRACE(testing::Message() << "cycle " << cycle << " channel " << m.channel_names[c]);
-        ASSERT_EQ(x.seen, y.seen);
-        ASSERT_EQ(x.faulted, y.faulted);
-        ASSERT_EQ(x.rollovers, y.rollovers);
-        ASSERT_EQ(x.last_raw, y.last_raw);
-        ASSERT_EQ(x.last_ns, y.last_ns);
-        const auto diff = [](double p, double q) { return std::abs(p - q) / std::max(1.0, std::abs(q)); };
-        worst_value = std::max({worst_value, diff(x.unwrapped, y.unwrapped), diff(x.angle, y.angle), diff(x.filtered, y.filtered)});
-        worst_speed = std::max(worst_speed, diff(x.speed, y.speed));
-        // Values to 1e-12; the speed is a difference quotient over dt (down to 1 us here), so an
-        // angle's last bit becomes 1e-10 rad/s of speed.
-        ASSERT_LE(diff(x.unwrapped, y.unwrapped), 1e-12);
-        ASSERT_LE(diff(x.angle, y.angle), 1e-12);
-        ASSERT_LE(diff(x.filtered, y.filtered), 1e-12);
-        ASSERT_LE(diff(x.speed, y.speed), 1e-8);
+      expect_same_cycle(m, *fast, *ref, worst_value, worst_speed);
+      if (HasFatalFailure()) {
+        ADD_FAILURE() << "cycle " << cycle;
+        return;
       }
+      const auto& b = ref->counters;
       faults = b.rejected_readings;
       backward = b.backward_readings;
     }
@@ -403,6 +427,73 @@ TEST(StepOutputs, NamesParse) {
   EXPECT_TRUE(osteon::parse_pose_output("angular_velocity", o));
   EXPECT_EQ(o, osteon::kOutputAngularVelocity);
   EXPECT_FALSE(osteon::parse_pose_output("velocity", o));
+}
+
+
+// The overflow edges, where a finite raw value makes a result infinite: the fast path faults
+// exactly where the reference does. An incremental channel's absurd first reading (its 2 pi
+// (counts - zero) overflows in the reference, not its counts times radians per count) and a One
+// Euro filter whose cutoff becomes infinite (the reference's coefficient is then 1).
+TEST(StepAccuracy, FastCalibrationFaultsWhereTheReferenceDoes) {
+  const auto model = calibration_kinds_model();
+  const SkeletonModel& m = *model;
+  const auto incremental = static_cast<std::uint16_t>(*m.channel_index("c3"));
+  const auto euro = static_cast<std::uint16_t>(*m.channel_index("c8"));
+  ASSERT_EQ(m.channels[incremental].kind, osteon::ChannelKind::incremental);
+  ASSERT_EQ(m.channels[euro].filter.kind, osteon::FilterKind::one_euro);
+  ASSERT_EQ(m.channels[euro].kind, osteon::ChannelKind::angle);
+  const std::vector<std::vector<osteon::Reading>> script = {
+      {{incremental, 0, 1e308, 1'000'000}, {euro, 0, 0.0, 1'000'000}},
+      {{incremental, 0, -1.7e308, 2'000'000}},
+      {{incremental, 0, 5.0, 3'000'000}},  // the first reading taken
+      {{incremental, 0, 9.0, 4'000'000}, {euro, 0, 1.5e308, 1'001'000'000}},
+      {{euro, 0, 0.5, 1'002'000'000}},
+  };
+  for (const auto& variant : osteon::fast_step_variants()) {
+    if (!variant.supported) continue;
+    SCOPED_TRACE(variant.name);
+    auto fast = std::make_unique<PoseState>(m, kFast);
+    auto ref = std::make_unique<PoseState>(m, kReference);
+    double worst_value = 0.0, worst_speed = 0.0;
+    for (std::size_t i = 0; i < script.size(); ++i) {
+      const std::int64_t t = script[i].back().t_ns;
+      ASSERT_EQ(variant.step(m, *fast, script[i], t), osteon::step_reference(m, *ref, script[i], t)) << "cycle " << i;
+      expect_same_cycle(m, *fast, *ref, worst_value, worst_speed);
+      if (HasFatalFailure()) {
+        ADD_FAILURE() << "cycle " << i;
+        return;
+      }
+    }
+    // What happened, on the reference: two absurd first readings refused, then 5 taken as the
+    // first; the One Euro channel took the huge value (its coefficient 1), and the reading after
+    // it, whose speed overflows, was refused.
+    EXPECT_EQ(ref->counters.rejected_readings, 3u);
+    EXPECT_TRUE(ref->channels[incremental].seen);
+    EXPECT_EQ(ref->channels[incremental].unwrapped, 9.0);
+    EXPECT_EQ(ref->channels[euro].last_raw, 1.5e308);
+    EXPECT_TRUE(ref->channels[euro].faulted);
+  }
+}
+
+// The stages read the joints' limits, neutral values, stale policies and bones from their per-DOF
+// copy (SkeletonModel::fast), on both paths: the copy mirrors the joints.
+TEST(StepAccuracy, PerDofConstantsMirrorTheJoints) {
+  for (const auto& m : {osteon::test::builtin_model(0.01), osteon::test::model64(), calibration_kinds_model()}) {
+    std::size_t dofs = 0;
+    for (std::size_t j = 0; j < m->joint_count; ++j) {
+      const auto& d = m->joints[j];
+      for (std::size_t k = 0; k < d.dofs; ++k, ++dofs) {
+        const std::size_t i = d.first_dof + k;
+        EXPECT_EQ(m->fast.dof_neutral[i], d.neutral[k]);
+        EXPECT_EQ(m->fast.dof_lower[i], d.lower[k]);
+        EXPECT_EQ(m->fast.dof_upper[i], d.upper[k]);
+        EXPECT_EQ(m->fast.dof_bone[i], d.bone);
+        EXPECT_EQ(m->fast.dof_hold[i] != 0, d.stale == osteon::StalePolicy::hold);
+        EXPECT_EQ(m->fast.dof_return_time_ns[i], static_cast<double>(d.return_time_ns));
+      }
+    }
+    EXPECT_EQ(dofs, m->dof_count);
+  }
 }
 
 }  // namespace

@@ -55,6 +55,7 @@ struct TransmissionTerm {
 // The fast path's joint constants, precomputed by build_skeleton_model (see step.hpp): structure
 // of arrays, every bone with three DOF slots (slot k of bone b at k * kMaxBones + b; an unused
 // slot has a zero axis and angle 0, i.e. the identity), padded to a multiple of 8 bones.
+static_assert(kMaxBones < 256, "FastKinematics keeps bone indices (and kMaxBones, the identity) in 8 bits");
 struct FastKinematics {
   std::size_t padded_bones = 0;                              // bone_count rounded up to 8
   alignas(64) std::array<float, 3 * kMaxBones> axis_x{};     // unit joint axes (float)
@@ -79,13 +80,14 @@ struct FastKinematics {
   alignas(64) std::array<double, 4 * kMaxBones> offset2_yzx{};
   // The fast path's calibration constants, one cache line per channel (derived from
   // SkeletonModel::channels by build_skeleton_model and again by apply_calibration).
-  struct Channel {
+  struct alignas(64) Channel {
     double modulus = 0.0;     // unwrapping: counts per turn (absolute), 2^bits (incremental)
     double scale = 0.0;       // radians per count after the zero (per radian for kind angle)
     double zero = 0.0;        // the zero offset
     double tau = 0.0;         // lowpass: 1 / (2 pi cutoff); one_euro: 1 / (2 pi d_cutoff)
     double min_cutoff = 0.0;  // one_euro: 2 pi min_cutoff
     double beta = 0.0;        // one_euro: 2 pi beta
+    double overflow_factor = 0.0;  // 2 pi (absolute, incremental), 1 (angle): see calibrate_fast
     ChannelKind kind = ChannelKind::absolute;
     FilterKind filter = FilterKind::none;
   };
