@@ -18,4 +18,7 @@ add_test(NAME osteon_web_browser
     -DSCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/browser_test.mjs
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/browser
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_browser_tests.cmake)
-set_tests_properties(osteon_web_browser PROPERTIES LABELS "host" TIMEOUT 300)
+# Alone (RUN_SERIAL): its stale-joint check times the page against the wall clock (within 1.5 s
+# of the 50 ms timeout), and beside another test at -j2 (some run real-time threads, e.g. the CLI
+# bench at SCHED_FIFO) chromium and the fixture were once starved for 3 s.
+set_tests_properties(osteon_web_browser PROPERTIES LABELS "host" TIMEOUT 300 RUN_SERIAL TRUE)
