@@ -90,15 +90,20 @@ void BM_StepForwardKinematicsOnlyReference(benchmark::State& state) { run_fk(sta
 
 // Each build of the fast path that this CPU runs (osteon::fast_step_variants(): "avx2-fma" and
 // "baseline" on x86-64), whatever step() chose: range(1) is its index.
-void BM_StepVariant(benchmark::State& state) {
+const osteon::FastStepVariant* variant_of(benchmark::State& state) {
   const auto variants = osteon::fast_step_variants();
   const auto index = static_cast<std::size_t>(state.range(1));
   if (index >= variants.size() || !variants[index].supported) {
     state.SkipWithError("no such variant on this CPU");
-    return;
+    return nullptr;
   }
-  const auto& v = variants[index];
-  state.SetLabel(v.name);
+  state.SetLabel(variants[index].name);
+  return &variants[index];
+}
+void BM_StepVariant(benchmark::State& state) {
+  const osteon::FastStepVariant* variant = variant_of(state);
+  if (variant == nullptr) return;
+  const auto& v = *variant;
   const auto& m = get_model(static_cast<int>(state.range(0)));
   Script script(m);
   auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
@@ -115,14 +120,9 @@ void BM_StepVariant(benchmark::State& state) {
                                                  benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 void BM_StepForwardKinematicsOnlyVariant(benchmark::State& state) {
-  const auto variants = osteon::fast_step_variants();
-  const auto index = static_cast<std::size_t>(state.range(1));
-  if (index >= variants.size() || !variants[index].supported) {
-    state.SkipWithError("no such variant on this CPU");
-    return;
-  }
-  const auto& v = variants[index];
-  state.SetLabel(v.name);
+  const osteon::FastStepVariant* variant = variant_of(state);
+  if (variant == nullptr) return;
+  const auto& v = *variant;
   const auto& m = get_model(static_cast<int>(state.range(0)));
   auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
   for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
