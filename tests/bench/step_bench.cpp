@@ -39,7 +39,17 @@ struct Script {
   }
 };
 
-void run_step(benchmark::State& state, osteon::StepOptions options) {
+// CPU time per cycle divided by the bones.
+void set_ns_per_bone(benchmark::State& state, std::size_t bones) {
+  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(bones) * static_cast<double>(state.iterations()),
+                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+using StepFn = osteon::StepStatus (*)(const osteon::SkeletonModel&, osteon::PoseState&, std::span<const osteon::Reading>,
+                                      std::int64_t) noexcept;
+using KinematicsFn = void (*)(const osteon::SkeletonModel&, osteon::PoseState&) noexcept;
+
+void run_step(benchmark::State& state, osteon::StepOptions options, StepFn step = &osteon::step) {
   const auto& m = get_model(static_cast<int>(state.range(0)));
   Script script(m);
   auto st = std::make_unique<osteon::PoseState>(m, options);
@@ -49,11 +59,10 @@ void run_step(benchmark::State& state, osteon::StepOptions options) {
     t += 1'000'000;
     auto& r = script.cycles[i++ & 1023];
     for (auto& x : r) x.t_ns = t;
-    benchmark::DoNotOptimize(osteon::step(m, *st, r, t));
+    benchmark::DoNotOptimize(step(m, *st, r, t));
     benchmark::ClobberMemory();
   }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_ns_per_bone(state, m.bone_count);
 }
 
 // The whole cycle on the fast path with the world pose only (what the pose-lines, UDP,
@@ -74,16 +83,15 @@ void BM_StepWithOutput(benchmark::State& state) {
 
 // Forward kinematics alone (joint rotations from DOF values, then world orientations and
 // positions): the part comparable with ozz-animation's local-to-model job.
-void run_fk(benchmark::State& state, osteon::StepPath path) {
+void run_fk(benchmark::State& state, osteon::StepPath path, KinematicsFn kinematics = &osteon::forward_kinematics) {
   const auto& m = get_model(static_cast<int>(state.range(0)));
   auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{path, osteon::kOutputWorldPose});
   for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
   for (auto _ : state) {
-    osteon::forward_kinematics(m, *st);
+    kinematics(m, *st);
     benchmark::ClobberMemory();
   }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_ns_per_bone(state, m.bone_count);
 }
 void BM_StepForwardKinematicsOnly(benchmark::State& state) { run_fk(state, osteon::StepPath::fast); }
 void BM_StepForwardKinematicsOnlyReference(benchmark::State& state) { run_fk(state, osteon::StepPath::reference); }
@@ -101,37 +109,10 @@ const osteon::FastStepVariant* variant_of(benchmark::State& state) {
   return &variants[index];
 }
 void BM_StepVariant(benchmark::State& state) {
-  const osteon::FastStepVariant* variant = variant_of(state);
-  if (variant == nullptr) return;
-  const auto& v = *variant;
-  const auto& m = get_model(static_cast<int>(state.range(0)));
-  Script script(m);
-  auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
-  std::int64_t t = 0;
-  std::size_t i = 0;
-  for (auto _ : state) {
-    t += 1'000'000;
-    auto& r = script.cycles[i++ & 1023];
-    for (auto& x : r) x.t_ns = t;
-    benchmark::DoNotOptimize(v.step(m, *st, r, t));
-    benchmark::ClobberMemory();
-  }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  if (const osteon::FastStepVariant* v = variant_of(state)) run_step(state, {}, v->step);
 }
 void BM_StepForwardKinematicsOnlyVariant(benchmark::State& state) {
-  const osteon::FastStepVariant* variant = variant_of(state);
-  if (variant == nullptr) return;
-  const auto& v = *variant;
-  const auto& m = get_model(static_cast<int>(state.range(0)));
-  auto st = std::make_unique<osteon::PoseState>(m, osteon::StepOptions{});
-  for (std::size_t i = 0; i < m.dof_count; ++i) st->dof[i] = 0.3 * std::sin(static_cast<double>(i));
-  for (auto _ : state) {
-    v.forward_kinematics(m, *st);
-    benchmark::ClobberMemory();
-  }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  if (const osteon::FastStepVariant* v = variant_of(state)) run_fk(state, osteon::StepPath::fast, v->forward_kinematics);
 }
 
 // ---- which SIMD: the joint rotations (the fast path's float pass) two ways ---------------
@@ -194,8 +175,7 @@ void BM_JointRotationsPlainLoop(benchmark::State& state) {
     joint_rotations_plain(j.h.data(), j.ax.data(), j.ay.data(), j.az.data(), j.w.data(), j.x.data(), j.y.data(), j.z.data());
     benchmark::ClobberMemory();
   }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(JointSlots::kBones) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_ns_per_bone(state, JointSlots::kBones);
 }
 void BM_JointRotationsExperimentalSimd(benchmark::State& state) {
   JointSlots j;
@@ -203,8 +183,7 @@ void BM_JointRotationsExperimentalSimd(benchmark::State& state) {
     joint_rotations_simd(j);
     benchmark::ClobberMemory();
   }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(JointSlots::kBones) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_ns_per_bone(state, JointSlots::kBones);
 }
 
 // ---- the naive baseline ----------------------------------------------------------------
@@ -263,8 +242,7 @@ void BM_Naive(benchmark::State& state) {
     auto out = naive_step(m, script.cycles[i++ & 1023], last_raw);
     benchmark::DoNotOptimize(out);
   }
-  state.counters["ns/bone"] = benchmark::Counter(static_cast<double>(m.bone_count) * static_cast<double>(state.iterations()),
-                                                 benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_ns_per_bone(state, m.bone_count);
 }
 
 // Worst case: every single step timed over a long run; reports p99.99 and max (ns).
