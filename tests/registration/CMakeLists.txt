@@ -8,3 +8,12 @@ osteon_target_warnings(osteon_synthetic_patient)
 osteon_add_test(osteon_synthetic_patient_tests SOURCES synthetic_patient_test.cpp
   LIBS osteon_synthetic_patient osteon::anatomy osteon::rt_core LABELS unit)
 target_compile_definitions(osteon_synthetic_patient_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Registration on patients with known truth. The sanitizer and cross builds (qemu-user) register
+# small meshes (OSTEON_REGISTRATION_SMALL); the native builds real-sized ones (20k-80k vertices).
+osteon_add_test(osteon_registration_tests SOURCES registration_test.cpp
+  LIBS osteon::registration osteon_synthetic_patient osteon::anatomy osteon::rt_core fmt::fmt LABELS unit)
+target_compile_definitions(osteon_registration_tests PRIVATE OSTEON_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(CMAKE_CROSSCOMPILING OR OSTEON_SANITIZE)
+  target_compile_definitions(osteon_registration_tests PRIVATE OSTEON_REGISTRATION_SMALL=1)
+endif()

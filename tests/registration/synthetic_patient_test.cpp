@@ -168,11 +168,13 @@ TEST(SyntheticPatient, FramesFollowTheSimilarityWithWarpsOff) {
   for (std::size_t i = 0; i < a->size(); ++i) {
     const Frame& fa = (*a)[i].frame;
     const Frame& fb = (*b)[i].frame;
-    const glm::dvec3 c = full.apply(fb.centre);
+    // mapped by hand (not through `full`): metres -> s R p + t -> mm
+    const glm::dvec3 c = 1000.0 * (body.s * (body.R * fb.centre) + body.t);
     EXPECT_LE(glm::length(fa.centre - c), 1e-9 * glm::length(c)) << (*a)[i].name;
-    EXPECT_LE(glm::length(fa.x - full.R * fb.x), 1e-9) << (*a)[i].name;
-    EXPECT_LE(glm::length(fa.y - full.R * fb.y), 1e-9) << (*a)[i].name;
-    EXPECT_LE(glm::length(fa.z - full.R * fb.z), 1e-9) << (*a)[i].name;
+    EXPECT_LE(glm::length(fa.x - body.R * fb.x), 1e-9) << (*a)[i].name;
+    EXPECT_LE(glm::length(fa.y - body.R * fb.y), 1e-9) << (*a)[i].name;
+    EXPECT_LE(glm::length(fa.z - body.R * fb.z), 1e-9) << (*a)[i].name;
+    EXPECT_LE(glm::length(full.apply(fb.centre) - c), 1e-9 * glm::length(c));
   }
   // Not compared with the template's own frames: subdivision moves vertex barycentres (the
   // midpoints are not spread like the vertices), and a centre pooled over regions of two parts
@@ -337,6 +339,7 @@ TEST(SyntheticPatient, DeterministicPerSeedAndPart) {
   const auto a = make_patient(tmpl(), {"femur_l", "tibia_l"}, o);
   const auto b = make_patient(tmpl(), {"tibia_l"}, o);
   EXPECT_EQ(a[1].mesh.vertices, b[0].mesh.vertices);
+  EXPECT_NE(a[0].warp.stretch_axis, a[1].warp.stretch_axis);  // each part its own draws
   o.seed = 2;
   const auto c = make_patient(tmpl(), {"tibia_l"}, o);
   EXPECT_NE(c[0].mesh.vertices, b[0].mesh.vertices);
