@@ -196,10 +196,10 @@ Anatomy load_template_or_generated(const std::filesystem::path& source_dir, bool
   const auto path = source_dir / "data" / "template" / "template.json";
   std::error_code ec;
   if (std::filesystem::exists(path, ec)) {
-    if (auto a = load_anatomy(path)) {
-      if (is_real) *is_real = true;
-      return std::move(*a);
-    }
+    auto a = load_anatomy(path);
+    if (!a) throw std::runtime_error("load_template_or_generated: " + a.error().message);
+    if (is_real) *is_real = true;
+    return std::move(*a);
   }
   if (is_real) *is_real = false;
   return generated_template();

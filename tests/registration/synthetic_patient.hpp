@@ -123,10 +123,10 @@ struct TemplatePart {
 // A stand-in for data/template/template.json: generate_skeleton's regions grouped into the
 // template's 21 parts (pelvis_r/_l <- ilium, sacrum <- pelvis, lumbar4 <- l4_body, lumbar2 <-
 // lumbar_spine, ribcage <- ribs*, clavicle, scapula, humerus, ulna, femur, tibia per side;
-// lumbar1/3/5 are small ellipsoids with no regions), mesh_files "<part>.obj". The seed's 13
-// bone frames of it equal those of generate_skeleton().anatomy.
+// 18 parts: no lumbar1/3/5), mesh_files "<part>.obj". The seed's 13 bone frames of it equal
+// those of generate_skeleton().anatomy (the same vertices, grouped).
 [[nodiscard]] Anatomy generated_template(const GeneratorOptions& options = {.head_and_feet = false});
-// data/template/template.json if it exists and loads, else generated_template().
+// data/template/template.json if it exists (throws if it does not load), else generated_template().
 [[nodiscard]] Anatomy load_template_or_generated(const std::filesystem::path& source_dir, bool* is_real = nullptr);
 
 // Deterministic random numbers from mt19937's raw output.

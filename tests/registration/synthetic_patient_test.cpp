@@ -36,8 +36,9 @@ std::map<int, std::size_t> histogram(const Edges& e) {
   return h;
 }
 
+bool g_real_template = false;
 const Anatomy& tmpl() {
-  static const Anatomy a = load_template_or_generated(OSTEON_SOURCE_DIR);
+  static const Anatomy a = load_template_or_generated(OSTEON_SOURCE_DIR, &g_real_template);
   return a;
 }
 
@@ -63,6 +64,12 @@ WarpOptions metres_only(void (*edit)(WarpOptions&)) {
 
 TEST(SyntheticPatient, TemplateHasTheParts) {
   const auto names = part_names(tmpl());
+  const bool file = std::filesystem::exists(std::filesystem::path(OSTEON_SOURCE_DIR) / "data/template/template.json");
+  EXPECT_EQ(g_real_template, file);
+  ::testing::Test::RecordProperty("template", g_real_template ? "data/template/template.json" : "generated_template()");
+  if (g_real_template) {
+    EXPECT_EQ(names.size(), 21u);
+  }
   for (const char* p : {"pelvis_r", "pelvis_l", "sacrum", "ribcage", "clavicle_l", "scapula_r", "humerus_l", "ulna_r",
                         "femur_l", "femur_r", "tibia_l", "tibia_r"})
     EXPECT_NE(std::find(names.begin(), names.end(), p), names.end()) << p;
@@ -179,6 +186,17 @@ TEST(SyntheticPatient, FramesFollowTheSimilarityWithWarpsOff) {
   // Not compared with the template's own frames: subdivision moves vertex barycentres (the
   // midpoints are not spread like the vertices), and a centre pooled over regions of two parts
   // (chest: lumbar_spine + ribs) follows the parts' relative vertex densities (16 cm here).
+}
+
+TEST(SyntheticPatient, GeneratedStandInHasTheGeneratorsFrames) {
+  const Anatomy g = generated_template();
+  EXPECT_EQ(part_names(g).size(), 18u);
+  const auto a = compute_frames(g, builtin_recipe());
+  const auto b = compute_frames(generate_skeleton({.head_and_feet = false}).anatomy, builtin_recipe());
+  ASSERT_TRUE(a && b);
+  ASSERT_EQ(a->size(), b->size());
+  for (std::size_t i = 0; i < a->size(); ++i)
+    EXPECT_LT(glm::length((*a)[i].frame.centre - (*b)[i].frame.centre), 1e-12) << (*a)[i].name;
 }
 
 double max_displacement(const PatientPart& p) {
