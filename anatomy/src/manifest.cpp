@@ -22,6 +22,9 @@ std::string read_text(const std::filesystem::path& p, bool& ok) {
 }
 }  // namespace
 
+std::string_view unit_name(LengthUnit u) noexcept { return u == LengthUnit::millimetre ? "mm" : "m"; }
+double metres_per_unit(LengthUnit u) noexcept { return u == LengthUnit::millimetre ? 1e-3 : 1.0; }
+
 Result<void> validate_regions(Anatomy& anatomy) {
   const std::size_t n = anatomy.mesh.vertices.size();
   for (auto& [name, idx] : anatomy.regions) {
@@ -60,6 +63,15 @@ Result<Anatomy> parse_anatomy_impl(std::string_view text, const std::string& sou
   }
   Anatomy anatomy;
   anatomy.source = source;
+  if (auto u = doc.find("units"); u != doc.end()) {
+    const std::string unit = u->is_string() ? u->get<std::string>() : std::string();
+    if (unit == "mm") {
+      anatomy.units = LengthUnit::millimetre;
+    } else if (unit != "m") {
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: key 'units' must be \"m\" or \"mm\", not {}", source, u->dump()));
+    }
+  }
   for (const auto& m : *meshes_it) {
     if (!m.is_string()) return fail(ErrorKind::invalid, fmt::format("{}: key 'meshes': entries must be strings", source));
     const std::filesystem::path p = base_dir / m.get<std::string>();
@@ -137,6 +149,7 @@ Result<void> save_manifest(const Anatomy& anatomy, const std::vector<std::string
   doc["format"] = kAnatomyFormat;
   doc["meshes"] = mesh_names;
   doc["vertex_count"] = anatomy.mesh.vertices.size();
+  if (anatomy.units != LengthUnit::metre) doc["units"] = std::string(unit_name(anatomy.units));
   json regions = json::object();
   for (const auto& [name, idx] : anatomy.regions) regions[name] = idx;
   doc["regions"] = std::move(regions);

@@ -87,3 +87,44 @@ TEST(Manifest, NanInAListedMeshIsRefusedWithTheMeshFile) {
 }
 
 }  // namespace
+
+namespace {
+TEST(Manifest, UnitsDefaultToMetresAndMillimetresRoundTrip) {
+  Fixture fx;
+  auto none = osteon::load_anatomy(fx.dir.write("n.json", R"({"format": "osteon-anatomy/1", "meshes": ["a.obj"], "regions": {}})"));
+  ASSERT_TRUE(none) << none.error().message;
+  EXPECT_EQ(none->units, osteon::LengthUnit::metre);
+  EXPECT_EQ(none->metres_per_unit(), 1.0);
+  auto m = osteon::load_anatomy(fx.dir.write("m.json", R"({"format": "osteon-anatomy/1", "units": "m", "meshes": ["a.obj"], "regions": {}})"));
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->units, osteon::LengthUnit::metre);
+  auto mm = osteon::load_anatomy(fx.dir.write("mm.json", R"({"format": "osteon-anatomy/1", "units": "mm", "meshes": ["a.obj"], "regions": {}})"));
+  ASSERT_TRUE(mm) << mm.error().message;
+  EXPECT_EQ(mm->units, osteon::LengthUnit::millimetre);
+  EXPECT_EQ(mm->metres_per_unit(), 1e-3);
+
+  // save_manifest writes "units" for millimetres (and nothing for metres: as before).
+  ASSERT_TRUE(osteon::save_manifest(*mm, {"a.obj"}, fx.dir.path() / "saved-mm.json"));
+  auto back = osteon::load_anatomy(fx.dir.path() / "saved-mm.json");
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->units, osteon::LengthUnit::millimetre);
+  ASSERT_TRUE(osteon::save_manifest(*none, {"a.obj"}, fx.dir.path() / "saved-m.json"));
+  std::ifstream in(fx.dir.path() / "saved-m.json");
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(text.find("units"), std::string::npos) << text;
+}
+
+TEST(Manifest, BadUnitsAreRefusedNamingTheKey) {
+  Fixture fx;
+  for (const char* units : {R"("cm")", R"("M")", R"("")", "1000", "null", R"(["mm"])"}) {
+    const auto p = fx.dir.write("u.json", std::string(R"({"format": "osteon-anatomy/1", "units": )") + units +
+                                              R"(, "meshes": ["a.obj"], "regions": {}})");
+    auto a = osteon::load_anatomy(p);
+    ASSERT_FALSE(a) << units;
+    EXPECT_EQ(a.error().kind, osteon::ErrorKind::invalid) << units;
+    EXPECT_NE(a.error().message.find("u.json"), std::string::npos) << a.error().message;
+    EXPECT_NE(a.error().message.find("key 'units'"), std::string::npos) << a.error().message;
+    EXPECT_NE(a.error().message.find(units), std::string::npos) << a.error().message;
+  }
+}
+}  // namespace
