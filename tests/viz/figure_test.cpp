@@ -101,4 +101,27 @@ TEST_F(Figure, SmallAndScaledToTheModel) {
   EXPECT_NEAR(a.x2 - a.x1, b.x2 - b.x1, 0.2);
 }
 
+// The scale bar is 0.1 m whatever the manifest's units: a millimetre copy of the model (vertices
+// times 1000, "units": "mm") draws the same figure with the same bar, and says millimetres.
+TEST_F(Figure, ScaleBarIsATenthOfAMetreInEitherUnit) {
+  const std::regex bar(R"re(<g id="legend" class="legend">\n<line x1="([-0-9.]+)" y1="[-0-9.]+" x2="([-0-9.]+)")re");
+  const auto bar_px = [&](const std::string& s) {
+    std::smatch m;
+    EXPECT_TRUE(std::regex_search(s, m, bar));
+    return m.empty() ? 0.0 : std::stod(m[2]) - std::stod(m[1]);
+  };
+  osteon::Anatomy mm = sk.anatomy;
+  for (auto& v : mm.mesh.vertices) v *= 1000.0;
+  mm.units = osteon::LengthUnit::millimetre;
+  const auto mm_frames = *osteon::compute_frames(mm, osteon::builtin_recipe());
+  const std::string svg_mm = osteon::frames_svg(mm, mm_frames);
+  const double px = bar_px(svg);
+  EXPECT_GT(px, 10.0);
+  EXPECT_NEAR(bar_px(svg_mm), px, 0.11);
+  EXPECT_NE(svg.find(">0.1 m</text>"), std::string::npos);
+  EXPECT_NE(svg_mm.find(">0.1 m</text>"), std::string::npos);
+  EXPECT_NE(svg.find("metres"), std::string::npos);
+  EXPECT_NE(svg_mm.find("millimetres"), std::string::npos);
+}
+
 }  // namespace

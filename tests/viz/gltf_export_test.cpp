@@ -125,6 +125,57 @@ TEST(GltfExport, SkeletonNodesHierarchyAndInverseBindMatrices) {
   }
 }
 
+// glTF is metres: a manifest in millimetres (the metre model's vertices times 1000, "units":
+// "mm") exports the same nodes, inverse bind matrices and vertex positions as the metre model.
+TEST(GltfExport, MillimetreManifestExportsMetres) {
+  const Builtin m;
+  TempDir dir;
+  osteon::GeneratedSkeleton mm = m.sk;
+  for (auto& v : mm.anatomy.mesh.vertices) v *= 1000.0;
+  mm.anatomy.units = osteon::LengthUnit::millimetre;
+  const auto export_of = [&](const osteon::GeneratedSkeleton& sk, const std::string& name) {
+    auto manifest = osteon::write_skeleton(sk, dir.path() / name);
+    EXPECT_TRUE(manifest) << manifest.error().message;
+    auto anatomy = osteon::load_anatomy(*manifest);
+    EXPECT_TRUE(anatomy) << anatomy.error().message;
+    auto frames = osteon::compute_frames(*anatomy, osteon::builtin_recipe());
+    EXPECT_TRUE(frames) << frames.error().message;
+    const auto vb = osteon::assign_vertices(*anatomy, osteon::builtin_recipe(), *frames);
+    EXPECT_TRUE(vb) << vb.error().message;
+    const auto out = dir.path() / (name + ".glb");
+    EXPECT_TRUE(osteon::write_glb(*anatomy, *frames, *vb, {}, out));
+    return load(out);
+  };
+  const auto gm = export_of(m.sk, "m");
+  const auto gmm = export_of(mm, "mm");
+  {
+    std::ifstream in(dir.path() / "mm/anatomy.json");
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_NE(text.find("\"units\":\"mm\""), std::string::npos);  // written by save_manifest
+  }
+  ASSERT_EQ(gm.nodes.size(), gmm.nodes.size());
+  for (std::size_t b = 0; b < m.frames.size(); ++b) {
+    const auto& a = gm.nodes[b].translation;
+    const auto& c = gmm.nodes[b].translation;
+    ASSERT_EQ(a.size(), 3u);
+    ASSERT_EQ(c.size(), 3u);
+    const double len = std::hypot(a[0], a[1], a[2]);
+    ASSERT_GT(len, 0.0) << gm.nodes[b].name;
+    for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(c[k], a[k], 1e-9 * len) << gm.nodes[b].name << " translation " << k;
+    for (std::size_t k = 0; k < 4; ++k) EXPECT_NEAR(gmm.nodes[b].rotation[k], gm.nodes[b].rotation[k], 1e-9) << gm.nodes[b].name;
+  }
+  const auto ibm_m = read<float>(gm, gm.skins[0].inverseBindMatrices);
+  const auto ibm_mm = read<float>(gmm, gmm.skins[0].inverseBindMatrices);
+  ASSERT_EQ(ibm_m.size(), ibm_mm.size());
+  for (std::size_t i = 0; i < ibm_m.size(); ++i) EXPECT_NEAR(ibm_mm[i], ibm_m[i], 1e-6) << i;
+  const auto& pm = gm.meshes[0].primitives[0].attributes.at("POSITION");
+  const auto& pmm = gmm.meshes[0].primitives[0].attributes.at("POSITION");
+  const auto pos_m = read<float>(gm, pm);
+  const auto pos_mm = read<float>(gmm, pmm);
+  ASSERT_EQ(pos_m.size(), pos_mm.size());
+  for (std::size_t i = 0; i < pos_m.size(); ++i) EXPECT_NEAR(pos_mm[i], pos_m[i], 1e-6) << i;
+}
+
 TEST(GltfExport, EveryVertexIsBoundRigidlyToItsBone) {
   const Builtin m;
   TempDir dir;

@@ -165,14 +165,17 @@ std::string frames_svg(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
     s += "</g>\n";
   }
 
-  // Legend: view directions, colours, units and a scale bar of 0.1 units.
+  // Legend: view directions, colours, units and a scale bar of 0.1 m (in the anatomy's units:
+  // 0.1 of a metre manifest, 100 of a millimetre one).
   const double ly = kTitle + 2 * kMargin + options.height_px + 10;
+  const double bar = 0.1 / anatomy.metres_per_unit() * scale;
   s += fmt::format("<g id=\"legend\" class=\"legend\">\n"
                    "<line x1=\"{0:.1f}\" y1=\"{1:.1f}\" x2=\"{2:.1f}\" y2=\"{1:.1f}\" stroke=\"#000\" stroke-width=\"2\"/>\n"
-                   "<text x=\"{3:.1f}\" y=\"{4:.1f}\">0.1 units</text>\n",
-                   kMargin, ly, kMargin + 0.1 * scale, kMargin + 0.1 * scale + 8, ly + 4);
+                   "<text x=\"{3:.1f}\" y=\"{4:.1f}\">0.1 m</text>\n",
+                   kMargin, ly, kMargin + bar, kMargin + bar + 8, ly + 4);
   const std::string lines[] = {
-      "Units: the anatomy's (built-in model: metres).",
+      anatomy.units == LengthUnit::millimetre ? "Units: the anatomy's (\"units\": \"mm\"): millimetres."
+                                              : "Units: the anatomy's: metres.",
       "World: +X the patient's right, +Y up, +Z the patient's back.",
       "Front: looking along -Z (from behind): +X right, +Y up.",
       "Side: looking along -X (from the patient's right): -Z (front) right.",

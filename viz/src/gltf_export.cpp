@@ -172,15 +172,24 @@ Result<void> write_glb(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
   model.asset.generator = "osteon export";
   Packer pack(model);
 
+  // glTF is metres: the anatomy's positions (mesh, rest centres) are converted by its units.
+  // (Recorded poses are metres already: the daemon publishes metres.)
+  const double metres = anatomy.metres_per_unit();
+  std::vector<Frame> rest(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    rest[b] = frames[b].frame;
+    rest[b].centre *= metres;
+  }
+
   // ---- the skeleton: node b = bone b, at its rest transform relative to its parent ----
   for (std::size_t b = 0; b < nb; ++b) {
     const BoneFrame& f = frames[b];
     tinygltf::Node node;
     node.name = f.name;
-    const glm::dquat rot = f.frame.orientation();
-    const BoneFrame* parent = f.parent_index >= 0 ? &frames[static_cast<std::size_t>(f.parent_index)] : nullptr;
-    const glm::dquat parent_rot = parent ? parent->frame.orientation() : glm::dquat(1.0, 0.0, 0.0, 0.0);
-    const Local l = relative(f.frame.centre, rot, parent ? &parent->frame.centre : nullptr, parent ? &parent_rot : nullptr);
+    const glm::dquat rot = rest[b].orientation();
+    const Frame* parent = f.parent_index >= 0 ? &rest[static_cast<std::size_t>(f.parent_index)] : nullptr;
+    const glm::dquat parent_rot = parent ? parent->orientation() : glm::dquat(1.0, 0.0, 0.0, 0.0);
+    const Local l = relative(rest[b].centre, rot, parent ? &parent->centre : nullptr, parent ? &parent_rot : nullptr);
     node.translation = {l.translation.x, l.translation.y, l.translation.z};
     node.rotation = {l.rotation.x, l.rotation.y, l.rotation.z, l.rotation.w};
     model.nodes.push_back(std::move(node));
@@ -197,8 +206,8 @@ Result<void> write_glb(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
 
   // ---- the skin: inverse bind matrix = inverse of the bone's rest world transform ----
   std::vector<float> ibm;
-  for (const BoneFrame& f : frames) {
-    const glm::dmat4 inv = glm::inverse(f.frame.transform());
+  for (const Frame& f : rest) {
+    const glm::dmat4 inv = glm::inverse(f.transform());
     for (int c = 0; c < 4; ++c)
       for (int r = 0; r < 4; ++r) ibm.push_back(static_cast<float>(inv[c][r]));  // column-major
   }
@@ -217,7 +226,7 @@ Result<void> write_glb(const Anatomy& anatomy, const std::vector<BoneFrame>& fra
   for (std::size_t v = 0; v < nv; ++v) {
     if (vertex_bone[v] >= nb)
       return fail(ErrorKind::invalid, fmt::format("{}: vertex {}: bone index {} out of range", anatomy.source, v, vertex_bone[v]));
-    push(positions, mesh.vertices[v]);
+    push(positions, metres * mesh.vertices[v]);
     push(normals, vn[v]);
     joints.insert(joints.end(), {vertex_bone[v], 0, 0, 0});
     weights.insert(weights.end(), {1.0f, 0.0f, 0.0f, 0.0f});

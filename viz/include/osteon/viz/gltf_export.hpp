@@ -6,7 +6,9 @@
 // glTF conventions used: node i is bone i of the frames (parent before child), the mesh node
 // comes last; each bone node's TRS is its rest transform relative to its parent's frame;
 // quaternions are written [x, y, z, w] (glTF's order; osteon's poses are [w, x, y, z]);
-// units and axes are the anatomy's (the built-in patient faces -Z, glTF's front is +Z).
+// units metres (the anatomy's mesh and rest frames converted by Anatomy::metres_per_unit(), the
+// manifest's "units"; recorded poses are metres, as the daemon publishes them); axes the
+// anatomy's (the built-in patient faces -Z, glTF's front is +Z).
 #include <osteon/anatomy/frames.hpp>
 #include <osteon/anatomy/manifest.hpp>
 #include <osteon/anatomy/recipe.hpp>
