@@ -49,13 +49,84 @@ std::string join(const std::vector<std::string>& v) {
 
 glm::dvec3& axis_ref(Frame& f, Axis a) { return a == Axis::x ? f.x : (a == Axis::y ? f.y : f.z); }
 
+// Every region bone `b`'s frame uses, in the order its definition does (centre, primary target:
+// the target bones' centre regions or the target regions, secondary from, to), each once.
+std::vector<std::string> bone_regions(const BoneRecipe& b, const std::vector<BoneRecipe>& bones,
+                                      const std::map<std::string, std::size_t, std::less<>>& index) {
+  std::vector<std::string> out;
+  const auto add = [&](const std::vector<std::string>& names) {
+    for (const auto& n : names)
+      if (std::find(out.begin(), out.end(), n) == out.end()) out.push_back(n);
+  };
+  add(b.centre.regions);
+  if (b.primary_target.kind == TargetKind::barycentre) {
+    add(b.primary_target.names);
+  } else {
+    for (const auto& t : b.primary_target.names) add(bones[index.find(t)->second].centre.regions);
+  }
+  add(b.secondary_from());
+  add(b.secondary_to());
+  return out;
+}
+
+// "region 'a' (missing from the manifest), region 'b' (empty)".
+std::string describe_missing(const Anatomy& anatomy, const std::vector<std::string>& missing) {
+  std::string s;
+  for (const auto& r : missing)
+    s += fmt::format("{}region '{}' ({})", s.empty() ? "" : ", ", r,
+                     anatomy.regions.contains(r) ? "empty" : "missing from the manifest");
+  return s;
+}
+
 }  // namespace
 
-Result<std::vector<BoneFrame>> compute_frames(const Anatomy& anatomy, const Recipe& recipe,
-                                              const FrameOptions& options) {
+Result<FrameSet> compute_available_frames(const Anatomy& anatomy, const Recipe& recipe,
+                                          const FrameOptions& options) {
   const auto& bones = recipe.bones;
   std::map<std::string, std::size_t, std::less<>> index;
   for (std::size_t i = 0; i < bones.size(); ++i) index.emplace(bones[i].name, i);
+  for (const auto& r : options.required_bones)
+    if (!index.contains(r))
+      return fail(ErrorKind::invalid, fmt::format("{}: bone '{}': not in the recipe", recipe.source, r));
+
+  // Partial anatomies: which bones have every region they use; whose centres are needed.
+  const bool partial = options.allow_partial;
+  std::vector<char> computable(bones.size(), 1), centre_needed(bones.size(), 1);
+  FrameSet result;
+  if (partial) {
+    const auto present = [&](const std::string& r) {
+      const auto it = anatomy.regions.find(r);
+      return it != anatomy.regions.end() && !it->second.empty();
+    };
+    for (std::size_t i = 0; i < bones.size(); ++i) {
+      std::vector<std::string> missing;
+      for (const auto& r : bone_regions(bones[i], bones, index))
+        if (!present(r)) missing.push_back(r);
+      if (missing.empty()) continue;
+      computable[i] = 0;
+      result.skipped.push_back({bones[i].name, std::move(missing)});
+    }
+    std::fill(centre_needed.begin(), centre_needed.end(), 0);
+    for (std::size_t i = 0; i < bones.size(); ++i) {
+      if (!computable[i]) continue;
+      centre_needed[i] = 1;
+      if (bones[i].primary_target.kind != TargetKind::barycentre)
+        for (const auto& t : bones[i].primary_target.names) centre_needed[index.find(t)->second] = 1;
+    }
+    for (const auto& r : options.required_bones) {
+      const auto it = std::find_if(result.skipped.begin(), result.skipped.end(),
+                                   [&](const SkippedBone& s) { return s.bone == r; });
+      if (it != result.skipped.end())
+        return fail(ErrorKind::invalid, fmt::format("{}: bone '{}': cannot be computed: {}", anatomy.source, r,
+                                                    describe_missing(anatomy, it->missing)));
+    }
+    if (result.skipped.size() == bones.size()) {
+      std::string why;
+      for (const auto& sb : result.skipped)
+        why += fmt::format("{}bone '{}': {}", why.empty() ? "" : "; ", sb.bone, describe_missing(anatomy, sb.missing));
+      return fail(ErrorKind::invalid, fmt::format("{}: no bone can be computed ({})", anatomy.source, why));
+    }
+  }
 
   // Robust mode needs the repaired positions once, whichever bones ask for it.
   const bool any_robust = std::any_of(bones.begin(), bones.end(), [&](const BoneRecipe& b) {
@@ -75,6 +146,7 @@ Result<std::vector<BoneFrame>> compute_frames(const Anatomy& anatomy, const Reci
   std::vector<BoneFrame> out(bones.size());
   // Pass 1: every centre (centres depend on regions only).
   for (std::size_t i = 0; i < bones.size(); ++i) {
+    if (!centre_needed[i]) continue;
     const BoneRecipe& b = bones[i];
     const Ctx c{anatomy, b};
     BoneFrame& f = out[i];
@@ -115,6 +187,7 @@ Result<std::vector<BoneFrame>> compute_frames(const Anatomy& anatomy, const Reci
   // Pass 2: axes.
   const double min_sin = std::sin(recipe.min_secondary_angle_deg / kDeg);
   for (std::size_t i = 0; i < bones.size(); ++i) {
+    if (!computable[i]) continue;
     const BoneRecipe& b = bones[i];
     const Ctx c{anatomy, b};
     BoneFrame& f = out[i];
@@ -188,7 +261,31 @@ Result<std::vector<BoneFrame>> compute_frames(const Anatomy& anatomy, const Reci
     if (f.robust && repair.has_connectivity)
       for (auto v : used) f.repaired_vertices += repair.flagged[v];
   }
-  return out;
+  if (!partial) {
+    result.bones = std::move(out);
+    return result;
+  }
+  // The computed bones only; each one's parent_index the nearest computed ancestor.
+  std::vector<int> new_index(bones.size(), -1);
+  for (std::size_t i = 0; i < bones.size(); ++i) {
+    if (!computable[i]) continue;
+    int up = bones[i].parent ? static_cast<int>(index.find(*bones[i].parent)->second) : -1;
+    while (up >= 0 && !computable[static_cast<std::size_t>(up)]) {
+      const auto& p = bones[static_cast<std::size_t>(up)].parent;
+      up = p ? static_cast<int>(index.find(*p)->second) : -1;
+    }
+    out[i].parent_index = up >= 0 ? new_index[static_cast<std::size_t>(up)] : -1;
+    new_index[i] = static_cast<int>(result.bones.size());
+    result.bones.push_back(std::move(out[i]));
+  }
+  return result;
+}
+
+Result<std::vector<BoneFrame>> compute_frames(const Anatomy& anatomy, const Recipe& recipe,
+                                              const FrameOptions& options) {
+  auto f = compute_available_frames(anatomy, recipe, options);
+  if (!f) return std::unexpected(f.error());
+  return std::move(f->bones);
 }
 
 namespace {
@@ -226,11 +323,46 @@ std::string frames_to_json(const std::vector<BoneFrame>& bones) {
   return s;
 }
 
-std::vector<BoneRest> to_bone_rest(const std::vector<BoneFrame>& bones) {
+std::string frames_to_json(const FrameSet& frames) {
+  std::string s = frames_to_json(frames.bones);
+  if (frames.skipped.empty()) return s;
+  s.resize(s.size() - 2);  // "}\n": the object continues
+  s += ",\n\"skipped\": [\n";
+  for (std::size_t i = 0; i < frames.skipped.size(); ++i) {
+    const auto& sb = frames.skipped[i];
+    std::string missing;
+    for (const auto& r : sb.missing) missing += (missing.empty() ? "" : ", ") + json_string(r);
+    s += fmt::format("  {{\"bone\": {}, \"missing\": [{}]}}{}\n", json_string(sb.bone), missing,
+                     i + 1 < frames.skipped.size() ? "," : "");
+  }
+  s += "]}\n";
+  return s;
+}
+
+std::vector<BoneRest> to_bone_rest(const std::vector<BoneFrame>& bones, double metres_per_unit) {
   std::vector<BoneRest> out;
   out.reserve(bones.size());
-  for (const auto& b : bones) out.push_back({b.name, b.parent, b.frame});
+  for (const auto& b : bones) {
+    std::optional<std::string> parent;
+    if (b.parent && std::any_of(bones.begin(), bones.end(), [&](const BoneFrame& o) { return o.name == *b.parent; }))
+      parent = b.parent;
+    else if (b.parent_index >= 0 && static_cast<std::size_t>(b.parent_index) < bones.size())
+      parent = bones[static_cast<std::size_t>(b.parent_index)].name;
+    Frame f = b.frame;
+    f.centre *= metres_per_unit;
+    out.push_back({b.name, std::move(parent), f});
+  }
   return out;
+}
+
+std::string skipped_summary(const std::vector<SkippedBone>& skipped) {
+  std::string s;
+  for (const auto& sb : skipped) {
+    std::string missing;
+    for (const auto& r : sb.missing) missing += (missing.empty() ? "" : ", ") + r;
+    s += fmt::format("skipped {}: missing region{} {}\n", sb.bone, sb.missing.size() == 1 ? "" : "s", missing);
+  }
+  return s;
 }
 
 std::string frames_summary(const std::vector<BoneFrame>& bones) {

@@ -266,3 +266,130 @@ TEST(FramesBadInput, AntiParallelSecondaryIsRefusedToo) {
 }
 
 }  // namespace
+
+// Partial anatomies (FrameOptions::allow_partial): a knee only.
+namespace {
+using osteon::test::knee_only;
+using osteon::test::knee_only_skipped;
+
+osteon::FrameOptions partial(std::vector<std::string> required = {}) {
+  osteon::FrameOptions o;
+  o.allow_partial = true;
+  o.required_bones = std::move(required);
+  return o;
+}
+
+std::string skipped_text(const std::vector<osteon::SkippedBone>& s) {
+  std::string t;
+  for (const auto& b : s) {
+    t += b.bone + ":";
+    for (const auto& r : b.missing) t += " " + r;
+    t += "\n";
+  }
+  return t;
+}
+
+TEST(FramesPartial, AKneeOnlyGivesTheShinAndNamesWhatEveryOtherBoneLacks) {
+  const auto full = osteon::generate_skeleton().anatomy;
+  const auto knee = knee_only(full);
+  ASSERT_EQ(knee.regions.size(), 4u);  // femur_condyle_medial/lateral_l, tibia_intercondylar/malleolus_l
+  auto f = osteon::compute_available_frames(knee, osteon::builtin_recipe(), partial());
+  ASSERT_TRUE(f) << f.error().message;
+  ASSERT_EQ(f->bones.size(), 1u);
+  const auto& shin = f->bones[0];
+  EXPECT_EQ(shin.name, "shin_l");
+  EXPECT_EQ(shin.parent, std::optional<std::string>("thigh_l"));  // as the recipe says, though skipped
+  EXPECT_EQ(shin.parent_index, -1);                               // no computed ancestor
+  // The same frame as on the whole model (its X from the femoral condyles).
+  const auto& whole = bone(frames_of(full), "shin_l");
+  expect_frame_near(shin.frame, whole.frame, 0.0, "shin_l");
+  EXPECT_EQ(skipped_text(f->skipped), skipped_text(knee_only_skipped()));
+  // The real-time core's input names no parent that is not there.
+  const auto rest = osteon::to_bone_rest(f->bones);
+  ASSERT_EQ(rest.size(), 1u);
+  EXPECT_FALSE(rest[0].parent.has_value());
+  // compute_frames with the option: the computed bones.
+  auto v = osteon::compute_frames(knee, osteon::builtin_recipe(), partial());
+  ASSERT_TRUE(v) << v.error().message;
+  EXPECT_EQ(v->size(), 1u);
+}
+
+TEST(FramesPartial, WithoutTheOptionAMissingRegionIsStillAnError) {
+  const auto e = frames_error(knee_only(osteon::generate_skeleton().anatomy));
+  EXPECT_NE(e.message.find("region 'pelvis'"), std::string::npos) << e.message;
+  EXPECT_NE(e.message.find("missing from the manifest"), std::string::npos) << e.message;
+}
+
+TEST(FramesPartial, ACompleteAnatomyGivesTheSameFramesAndNothingSkipped) {
+  const auto a = osteon::generate_skeleton().anatomy;
+  auto f = osteon::compute_available_frames(a, osteon::builtin_recipe(), partial());
+  ASSERT_TRUE(f) << f.error().message;
+  EXPECT_TRUE(f->skipped.empty());
+  const auto strict = frames_of(a);
+  EXPECT_EQ(osteon::frames_to_json(*f), osteon::frames_to_json(strict));
+  ASSERT_EQ(f->bones.size(), strict.size());
+  for (std::size_t i = 0; i < strict.size(); ++i) EXPECT_EQ(f->bones[i].parent_index, strict[i].parent_index);
+}
+
+TEST(FramesPartial, ASkippedParentsChildHangsFromTheNearestComputedAncestor) {
+  auto a = osteon::generate_skeleton().anatomy;
+  a.regions["femur_head_l"].clear();  // empty counts as absent
+  auto f = osteon::compute_available_frames(a, osteon::builtin_recipe(), partial());
+  ASSERT_TRUE(f) << f.error().message;
+  ASSERT_EQ(f->skipped.size(), 1u);
+  EXPECT_EQ(f->skipped[0].bone, "thigh_l");
+  EXPECT_EQ(f->skipped[0].missing, (std::vector<std::string>{"femur_head_l"}));
+  ASSERT_EQ(f->bones.size(), 12u);
+  const auto& shin = bone(f->bones, "shin_l");
+  EXPECT_EQ(shin.parent, std::optional<std::string>("thigh_l"));
+  ASSERT_GE(shin.parent_index, 0);
+  EXPECT_EQ(f->bones[static_cast<std::size_t>(shin.parent_index)].name, "hips");
+  for (std::size_t i = 0; i < f->bones.size(); ++i) EXPECT_LT(f->bones[i].parent_index, static_cast<int>(i));
+  for (const auto& r : osteon::to_bone_rest(f->bones)) {
+    if (!r.parent) continue;
+    EXPECT_TRUE(std::any_of(f->bones.begin(), f->bones.end(), [&](const auto& b) { return b.name == *r.parent; }))
+        << r.name << " -> " << *r.parent;
+    if (r.name == "shin_l") {
+      EXPECT_EQ(*r.parent, "hips");
+    }
+  }
+  // The JSON keeps the recipe's parent and lists the skipped bone.
+  const auto json = osteon::frames_to_json(*f);
+  EXPECT_NE(json.find(R"("name": "shin_l", "parent": "thigh_l")"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"skipped\": [\n  {\"bone\": \"thigh_l\", \"missing\": [\"femur_head_l\"]}\n]}\n"), std::string::npos)
+      << json;
+}
+
+TEST(FramesPartial, RequiredBonesMustBeComputedAndKnown) {
+  const auto knee = knee_only(osteon::generate_skeleton().anatomy);
+  auto ok = osteon::compute_available_frames(knee, osteon::builtin_recipe(), partial({"shin_l"}));
+  ASSERT_TRUE(ok) << ok.error().message;
+  auto thigh = osteon::compute_available_frames(knee, osteon::builtin_recipe(), partial({"shin_l", "thigh_l"}));
+  ASSERT_FALSE(thigh);
+  EXPECT_NE(thigh.error().message.find("bone 'thigh_l'"), std::string::npos) << thigh.error().message;
+  EXPECT_NE(thigh.error().message.find("region 'femur_head_l' (missing from the manifest)"), std::string::npos)
+      << thigh.error().message;
+  auto unknown = osteon::compute_available_frames(knee, osteon::builtin_recipe(), partial({"tail"}));
+  ASSERT_FALSE(unknown);
+  EXPECT_NE(unknown.error().message.find("bone 'tail': not in the recipe"), std::string::npos) << unknown.error().message;
+}
+
+TEST(FramesPartial, NoComputableBoneIsAnErrorNamingTheMissingRegions) {
+  auto a = osteon::generate_skeleton().anatomy;
+  a.regions.clear();
+  auto f = osteon::compute_available_frames(a, osteon::builtin_recipe(), partial());
+  ASSERT_FALSE(f);
+  EXPECT_NE(f.error().message.find("no bone can be computed"), std::string::npos) << f.error().message;
+  EXPECT_NE(f.error().message.find("region 'femur_head_l'"), std::string::npos) << f.error().message;
+}
+
+TEST(FramesPartial, AGeometricErrorInAComputableBoneIsStillAnError) {
+  auto knee = knee_only(osteon::generate_skeleton().anatomy);
+  knee.regions["femur_condyle_lateral_l"] = knee.regions["femur_condyle_medial_l"];  // shin_l's X: zero length
+  auto f = osteon::compute_available_frames(knee, osteon::builtin_recipe(), partial());
+  ASSERT_FALSE(f);
+  EXPECT_EQ(f.error().kind, osteon::ErrorKind::geometry);
+  EXPECT_NE(f.error().message.find("bone 'shin_l'"), std::string::npos) << f.error().message;
+  EXPECT_NE(f.error().message.find("zero length"), std::string::npos) << f.error().message;
+}
+}  // namespace

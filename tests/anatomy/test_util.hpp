@@ -56,4 +56,31 @@ inline double angle_deg(const glm::dvec3& a, const glm::dvec3& b) {
   return std::acos(std::clamp(glm::dot(glm::normalize(a), glm::normalize(b)), -1.0, 1.0)) * 180.0 / 3.14159265358979323846;
 }
 
+// "A knee only": the anatomy with every region removed but the left knee's (femur_condyle_*_l,
+// tibia_*_l); the mesh is kept whole.
+inline Anatomy knee_only(Anatomy a) {
+  std::erase_if(a.regions, [](const auto& r) {
+    return !(r.first.starts_with("femur_condyle_") || r.first.starts_with("tibia_")) || !r.first.ends_with("_l");
+  });
+  return a;
+}
+
+// The skipped bones of the built-in recipe on knee_only(generate_skeleton().anatomy), exactly.
+inline std::vector<SkippedBone> knee_only_skipped() {
+  return {
+      {"hips", {"pelvis", "l4_body", "ilium_l", "ilium_r"}},
+      {"lower_spine", {"l4_body", "lumbar_spine", "ribs", "ilium_l", "ilium_r"}},
+      {"chest", {"lumbar_spine", "ribs", "clavicle_sternal_l", "clavicle_sternal_r", "ribs_l", "ribs_r"}},
+      {"shoulder_l", {"clavicle_sternal_l", "clavicle_acromial_l", "scapula_inferior_l", "scapula_superior_l"}},
+      {"shoulder_r", {"clavicle_sternal_r", "clavicle_acromial_r", "scapula_inferior_r", "scapula_superior_r"}},
+      {"upper_arm_l", {"humerus_head_l", "humerus_condyle_medial_l", "humerus_condyle_lateral_l"}},
+      {"upper_arm_r", {"humerus_head_r", "humerus_condyle_medial_r", "humerus_condyle_lateral_r"}},
+      {"forearm_l", {"ulna_trochlea_l", "ulna_head_l", "humerus_condyle_medial_l", "humerus_condyle_lateral_l"}},
+      {"forearm_r", {"ulna_trochlea_r", "ulna_head_r", "humerus_condyle_lateral_r", "humerus_condyle_medial_r"}},
+      {"thigh_l", {"femur_head_l"}},
+      {"thigh_r", {"femur_head_r", "femur_condyle_medial_r", "femur_condyle_lateral_r"}},
+      {"shin_r", {"tibia_intercondylar_r", "tibia_malleolus_r", "femur_condyle_lateral_r", "femur_condyle_medial_r"}},
+  };
+}
+
 }  // namespace osteon::test
