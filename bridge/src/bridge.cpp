@@ -803,6 +803,7 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
   m.source = source;
   // Anatomy -> frames.
   std::optional<std::vector<BoneFrame>> frames;
+  double metres_per_unit = 1.0;  // the manifest's "units": the model's rest frames are metres
   [&] {
     Anatomy anatomy;
     Recipe recipe = builtin_recipe();
@@ -814,6 +815,7 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
       auto a = load_anatomy(c.path(*mf));
       if (!a) return push(a.error());
       anatomy = std::move(*a);
+      metres_per_unit = anatomy.metres_per_unit();
     } else if ((*an)["builtin"].value_or(false)) {
       anatomy = generate_skeleton().anatomy;
     } else {
@@ -839,7 +841,7 @@ Result<Mannequin> parse_mannequin(std::string_view text, const std::string& sour
   rep.overrides = rig.overrides;
   for (auto& e : rig.errors) push(std::move(e));
   if (frames && rig.errors.empty()) {
-    auto model = build_skeleton_model(to_bone_rest(*frames), rig.rig);
+    auto model = build_skeleton_model(to_bone_rest(*frames, metres_per_unit), rig.rig);
     if (!model) {
       push(model.error());
     } else {

@@ -3,10 +3,12 @@
 #include "../anatomy/test_util.hpp"
 
 #include <osteon/bridge/bridge.hpp>
+#include <osteon/rt_core/step.hpp>
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -447,6 +449,45 @@ TEST(Config, WebListenParsesRoundTripsThroughPrintAndNamesItsKeyWhenWrong) {
     ASSERT_FALSE(b) << text;
     EXPECT_EQ(b.error().key, key) << text;
     EXPECT_EQ(b.error().line, 9U) << text << ": " << b.error().message;
+  }
+}
+}  // namespace
+
+namespace {
+// The daemon's poses are metres: a config whose [anatomy] manifest is in millimetres (the
+// built-in model's vertices times 1000, "units": "mm") gives the built-in model's rest frames,
+// and the same posed bones, in metres.
+TEST(Config, AMillimetreAnatomyGivesRestPositionsInMetres) {
+  TempDir dir;
+  auto sk = osteon::generate_skeleton();
+  for (auto& v : sk.anatomy.mesh.vertices) v *= 1000.0;
+  sk.anatomy.units = osteon::LengthUnit::millimetre;
+  ASSERT_TRUE(osteon::write_skeleton(sk, dir.path() / "mm"));
+  const std::string tail = "[[transports]]\nkind = \"can\"\ninterface = \"can0\"\n";
+  const auto metre = dir.write("m.toml", head("builtin") + tail);
+  const auto milli = dir.write("mm.toml", fmt::format("format = \"osteon-mannequin/1\"\nrig = \"builtin\"\n[anatomy]\n"
+                                                      "manifest = \"mm/anatomy.json\"\n{}", tail));
+  ConfigReport ra, rb;
+  auto a = load(metre, ra);
+  auto b = load(milli, rb);
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE(b) << b.error().message;
+  const SkeletonModel& ma = *a->model;
+  const SkeletonModel& mb = *b->model;
+  ASSERT_EQ(ma.bone_count, mb.bone_count);
+  osteon::PoseState sa(ma), sb(mb);
+  for (std::size_t d = 0; d < ma.dof_count; ++d) sa.dof[d] = sb.dof[d] = 0.3 * std::sin(static_cast<double>(d) + 1.0);
+  osteon::forward_kinematics(ma, sa);
+  osteon::forward_kinematics(mb, sb);
+  for (std::size_t i = 0; i < ma.bone_count; ++i) {
+    SCOPED_TRACE(ma.bone_names[i]);
+    const double len = glm::length(ma.rest_world_position[i]);
+    ASSERT_GT(len, 0.1);  // metres: the built-in patient is about 1.8 m tall
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(mb.rest_world_position[i][k], ma.rest_world_position[i][k], 1e-9 * len);
+      EXPECT_NEAR(mb.rest_local_position[i][k], ma.rest_local_position[i][k], 1e-9 * len);
+      EXPECT_NEAR(sb.bones[i].position[k], sa.bones[i].position[k], 1e-9 * len);  // the published poses
+    }
   }
 }
 }  // namespace
