@@ -3,13 +3,14 @@
 //   osteon run CONFIG [--seconds N] [--record DIR]  the loop on a mannequin config
 //   osteon check CONFIG                        validate a config without touching hardware
 //   osteon calibrate CONFIG --zero             capture the current pose as zero, write the file
-//   osteon frames ANATOMY.json [--recipe FILE] [--robust] [-o OUT.json]
+//   osteon frames ANATOMY.json [--recipe FILE] [--robust] [--bones A,B,...] [-o OUT.json]
 //   osteon frames --builtin [...]
 //   osteon generate -o DIR [--vertices N] [--format obj|ply|stl] [--jitter M] [--seed S]
 //   osteon export ANATOMY.json|--builtin [--recipe FILE] [--poses POSES.jsonl | --recording DIR --config CONFIG] -o OUT.glb
 //   osteon replay DIR CONFIG [--poses FILE] [--speed X | --as-fast-as-possible] [--strict]
 //   osteon bench [--seconds N] [--rate HZ] [--json] [--svg FILE]
 //   osteon figure ANATOMY.json|--builtin [--recipe FILE] -o OUT.svg
+//   osteon register [--template generic|MANIFEST] MESH[=PART,...]... -o OUT.json [--report R.json]
 //   osteon watch [--domain N] [--partition P] [--seconds S] [--json]   the mannequins on DDS
 // Exit status: 0 success, 2 bad input or usage (one message on stderr), 1 internal error;
 // osteon replay --strict: 3 when the recording has incomplete cycles (items lost while recording).
@@ -35,6 +36,9 @@
 #endif
 #include <osteon/web/server.hpp>
 
+#include "register_cmd.hpp"
+
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <ctime>
@@ -71,6 +75,8 @@ struct FramesArgs {
   bool robust = false;
   std::string out;
   bool quiet = false;
+  bool partial = false;  // osteon frames: skip the bones a partial anatomy lacks regions for
+  std::string bones;     // osteon frames --bones: comma-separated bones that must be computed
 };
 
 // The anatomy (manifest or built-in), the recipe and the frames: what every subcommand starts from.
@@ -78,6 +84,7 @@ struct Loaded {
   osteon::Anatomy anatomy;
   osteon::Recipe recipe;
   std::vector<osteon::BoneFrame> frames;
+  std::vector<osteon::SkippedBone> skipped;  // FramesArgs::partial only
 };
 
 osteon::Result<Loaded> load(const FramesArgs& a) {
@@ -98,9 +105,16 @@ osteon::Result<Loaded> load(const FramesArgs& a) {
   }
   osteon::FrameOptions opt;
   opt.robust = a.robust;
-  auto frames = osteon::compute_frames(l.anatomy, l.recipe, opt);
+  opt.allow_partial = a.partial;
+  for (std::size_t start = 0; start <= a.bones.size();) {
+    const std::size_t comma = std::min(a.bones.find(',', start), a.bones.size());
+    if (comma > start) opt.required_bones.push_back(a.bones.substr(start, comma - start));
+    start = comma + 1;
+  }
+  auto frames = osteon::compute_available_frames(l.anatomy, l.recipe, opt);
   if (!frames) return std::unexpected(frames.error());
-  l.frames = std::move(*frames);
+  l.frames = std::move(frames->bones);
+  l.skipped = std::move(frames->skipped);
   return l;
 }
 
@@ -121,13 +135,17 @@ int write_text(const std::string& path, const std::string& text) {
 int run_frames(const FramesArgs& a) {
   auto l = load(a);
   if (!l) return report(l.error());
-  const auto& [anatomy, recipe, frames] = *l;
-  if (const int rc = write_text(a.out, osteon::frames_to_json(frames)); rc != 0) return rc;
+  const auto& [anatomy, recipe, frames, skipped] = *l;
+  if (const int rc = write_text(a.out, osteon::frames_to_json(osteon::FrameSet{frames, skipped})); rc != 0) return rc;
   if (!a.quiet) {
-    fmt::print(stderr, "{}: {} vertices, {} regions, {} bones{}\n", anatomy.source, anatomy.mesh.vertices.size(),
-               anatomy.regions.size(), frames.size(), a.robust ? " (robust)" : "");
+    fmt::print(stderr, "{}: {} vertices, {} regions, {} bones{}{}\n", anatomy.source, anatomy.mesh.vertices.size(),
+               anatomy.regions.size(), frames.size(),
+               skipped.empty() ? std::string() : fmt::format(" ({} skipped: a partial anatomy)", skipped.size()),
+               a.robust ? " (robust)" : "");
     fmt::print(stderr, "{}", osteon::frames_summary(frames));
   }
+  // Even with -q: the output lacks these bones.
+  fmt::print(stderr, "{}", osteon::skipped_summary(skipped));
   return 0;
 }
 
@@ -539,6 +557,9 @@ int main(int argc, char** argv) {
   auto* frames = app.add_subcommand("frames", "compute every bone's local frame from a labelled anatomy");
   add_input_options(frames, fa);
   frames->add_option("-o,--output", fa.out, "write the JSON here instead of stdout");
+  frames->add_option("--bones", fa.bones,
+                     "comma-separated bones that must be computed (a partial anatomy skips the bones it lacks regions for)");
+  fa.partial = true;
 
   FramesArgs ea;
   std::string poses;
@@ -658,6 +679,8 @@ int main(int argc, char** argv) {
   calibrate->add_flag("--zero", zero, "the current pose is the neutral pose")->required();
   calibrate->add_option("--settle", settle, "seconds of readings before the capture");
 
+  const auto reg_cmd = osteon::cli::add_register_command(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -671,6 +694,7 @@ int main(int argc, char** argv) {
         return kBadInput;
       }
     }
+    if (*reg_cmd.cmd) return reg_cmd.run();
     // kind = "mock" transports (the demo's) are the mock mannequin; the others the real drivers.
     osteon::MockMannequinTransports transports;
     if (*demo || *run) block_run_signals();  // before any thread starts

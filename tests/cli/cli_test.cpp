@@ -659,3 +659,74 @@ TEST(CliConfig, RunPublishesTheOutputsOfItsConfigAndAFlagOverridesItsTable) {
 }
 
 }  // namespace
+
+// `osteon frames` on a partial anatomy: a knee only (the built-in model, the left knee's regions).
+namespace {
+std::filesystem::path write_knee(const TempDir& dir) {
+  auto sk = osteon::generate_skeleton();
+  sk.anatomy = osteon::test::knee_only(sk.anatomy);
+  auto p = osteon::write_skeleton(sk, dir.path() / "knee");
+  EXPECT_TRUE(p) << p.error().message;
+  return p ? *p : std::filesystem::path();
+}
+
+TEST(Cli, FramesOnAKneeOnlyComputesTheShinAndListsTheSkippedBones) {
+  TempDir dir;
+  const auto knee = write_knee(dir);
+  const Outcome r = run("frames " + knee.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["bones"].size(), 1u);
+  EXPECT_EQ(j["bones"][0]["name"], "shin_l");
+  EXPECT_EQ(j["bones"][0]["parent"], "thigh_l");  // the recipe's, though thigh_l was skipped
+  nlohmann::json expected = nlohmann::json::array();
+  for (const auto& s : osteon::test::knee_only_skipped()) expected.push_back({{"bone", s.bone}, {"missing", s.missing}});
+  EXPECT_EQ(j["skipped"], expected) << j["skipped"].dump();
+  EXPECT_NE(r.err.find("skipped thigh_l: missing region femur_head_l\n"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("skipped hips: missing regions pelvis, l4_body, ilium_l, ilium_r\n"), std::string::npos) << r.err;
+  // -q drops the summary, not the skipped bones.
+  const Outcome q = run("frames -q " + knee.string(), dir);
+  ASSERT_EQ(q.status, 0) << q.err;
+  EXPECT_EQ(q.out, r.out);
+  EXPECT_EQ(std::count(q.err.begin(), q.err.end(), '\n'), 12) << q.err;
+  EXPECT_NE(q.err.find("skipped thigh_l"), std::string::npos) << q.err;
+  // --bones demands: shin_l is there, thigh_l lacks femur_head_l, tail is no bone.
+  const Outcome shin = run("frames -q --bones shin_l " + knee.string(), dir);
+  EXPECT_EQ(shin.status, 0) << shin.err;
+  EXPECT_EQ(shin.out, r.out);
+  const Outcome thigh = run("frames --bones shin_l,thigh_l " + knee.string(), dir);
+  EXPECT_EQ(thigh.status, 2);
+  EXPECT_TRUE(thigh.out.empty());
+  EXPECT_NE(thigh.err.find("bone 'thigh_l'"), std::string::npos) << thigh.err;
+  EXPECT_NE(thigh.err.find("femur_head_l"), std::string::npos) << thigh.err;
+  EXPECT_EQ(std::count(thigh.err.begin(), thigh.err.end(), '\n'), 1) << thigh.err;
+  const Outcome tail = run("frames --bones tail " + knee.string(), dir);
+  EXPECT_EQ(tail.status, 2);
+  EXPECT_NE(tail.err.find("bone 'tail'"), std::string::npos) << tail.err;
+}
+
+TEST(Cli, FramesOnACompleteAnatomyIsUnchangedByteForByte) {
+  TempDir dir;
+  const Outcome r = run("frames --builtin -q", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto frames = osteon::compute_frames(osteon::generate_skeleton().anatomy, osteon::builtin_recipe());
+  ASSERT_TRUE(frames);
+  EXPECT_EQ(r.out, osteon::frames_to_json(*frames));  // the strict computation's JSON, no "skipped"
+  EXPECT_EQ(r.out.find("skipped"), std::string::npos);
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  const Outcome all = run("frames --builtin -q --bones hips,thigh_l,shin_r", dir);
+  ASSERT_EQ(all.status, 0) << all.err;
+  EXPECT_EQ(all.out, r.out);
+}
+
+TEST(Cli, FramesWithNoComputableBoneExitsTwoNamingTheMissingRegions) {
+  TempDir dir;
+  dir.write("a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n");
+  const auto m = dir.write("m.json", R"({"format": "osteon-anatomy/1", "meshes": ["a.obj"], "regions": {"pelvis": [0, 1, 2]}})");
+  const Outcome r = run("frames " + m.string(), dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_TRUE(r.out.empty());
+  EXPECT_NE(r.err.find("no bone can be computed"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("region 'l4_body'"), std::string::npos) << r.err;
+}
+}  // namespace
