@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <numbers>
 #include <set>
@@ -38,7 +39,9 @@ std::map<int, std::size_t> histogram(const Edges& e) {
 
 bool g_real_template = false;
 const Anatomy& tmpl() {
-  static const Anatomy a = load_template_or_generated(OSTEON_SOURCE_DIR, &g_real_template);
+  // OSTEON_SYNTHETIC_GENERATED=1: the generated stand-in even when data/template exists.
+  static const Anatomy a = std::getenv("OSTEON_SYNTHETIC_GENERATED") ? generated_template()
+                                                                    : load_template_or_generated(OSTEON_SOURCE_DIR, &g_real_template);
   return a;
 }
 
@@ -65,7 +68,9 @@ WarpOptions metres_only(void (*edit)(WarpOptions&)) {
 TEST(SyntheticPatient, TemplateHasTheParts) {
   const auto names = part_names(tmpl());
   const bool file = std::filesystem::exists(std::filesystem::path(OSTEON_SOURCE_DIR) / "data/template/template.json");
-  EXPECT_EQ(g_real_template, file);
+  if (!std::getenv("OSTEON_SYNTHETIC_GENERATED")) {
+    EXPECT_EQ(g_real_template, file);
+  }
   ::testing::Test::RecordProperty("template", g_real_template ? "data/template/template.json" : "generated_template()");
   if (g_real_template) {
     EXPECT_EQ(names.size(), 21u);
@@ -102,7 +107,7 @@ TEST(SyntheticPatient, SubdivisionHonoursMinVerticesAndKeepsEdgeUses) {
   // An open mesh: an edge used once is split into two used once, a shared one into two shared,
   // and each triangle adds 3 interior edges used twice.
   PatientPart open{"femur_l", part->mesh, part->regions, {}, {}};
-  cut_by_plane(open, glm::dvec3(0.0, 0.7, 0.0), glm::dvec3(0.3, 1.0, 0.2));
+  cut_by_plane(open, barycentre(part->mesh.vertices, part->regions.at("femur_head_l")), glm::dvec3(0.3, 1.0, 0.2));
   const auto o0 = histogram(edge_uses(open.mesh));
   ASSERT_GT(o0.count(1), 0u);
   Mesh om = open.mesh;
@@ -130,6 +135,11 @@ TEST(SyntheticPatient, LabelsCarriedThroughSubdivision) {
           const auto a = t[static_cast<std::size_t>(k)], b = t[static_cast<std::size_t>((k + 1) % 3)];
           if (in.count(a) && in.count(b)) both.insert({std::min(a, b), std::max(a, b)});
         }
+      std::set<std::tuple<double, double, double>> mids;
+      for (const auto& [a, b] : both) {
+        const glm::dvec3 q = 0.5 * (part->mesh.vertices[a] + part->mesh.vertices[b]);
+        mids.insert({q.x, q.y, q.z});
+      }
       const auto& got = r.at(region);
       EXPECT_EQ(got.size(), idx.size() + both.size()) << name << " " << region;
       EXPECT_TRUE(std::is_sorted(got.begin(), got.end()));
@@ -139,10 +149,7 @@ TEST(SyntheticPatient, LabelsCarriedThroughSubdivision) {
           EXPECT_TRUE(in.count(v));
           continue;
         }
-        bool found = false;
-        for (const auto& [a, b] : both)
-          if (m.vertices[v] == 0.5 * (part->mesh.vertices[a] + part->mesh.vertices[b])) found = true;
-        ASSERT_TRUE(found) << region << " vertex " << v;
+        ASSERT_TRUE(mids.count({m.vertices[v].x, m.vertices[v].y, m.vertices[v].z})) << region << " vertex " << v;
       }
     }
   }
