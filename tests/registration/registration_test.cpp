@@ -13,6 +13,9 @@
 
 #include <filesystem>
 #include <numbers>
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 
 namespace osteon::registration {
 namespace {
@@ -75,6 +78,10 @@ TEST(Registration, FemurWarpedDense) {
   WarpOptions w;
   w.seed = 3;
   w.min_vertices = kDense;
+  if (std::getenv("NOWARP")) { w.smooth_fraction = 0; w.stretch = 0; w.femur_anteversion_deg = 0; w.noise_sigma = 0; w.jitter = 0; }
+  if (std::getenv("NOJIT")) { w.jitter = 0; }
+  if (std::getenv("NOANT")) { w.femur_anteversion_deg = 0; }
+  if (std::getenv("NOSTR")) { w.stretch = 0; }
   const auto parts = make_patient(T.anatomy, {"femur_r"}, w);
   TempDir tmp("femur");
   const auto inputs = write_parts(parts, tmp.dir);
@@ -94,6 +101,18 @@ TEST(Registration, FemurWarpedDense) {
   auto fb = fit_sphere(parts[0].mesh.vertices, truth.at("femur_head_r"));
   ASSERT_TRUE(fa && fb);
   fmt::print("head sphere centre off by {:.3f} mm\n", glm::length(fa->centre - fb->centre));
+  auto recipe = parse_recipe(R"({"format": "osteon-recipe/1", "bones": [
+    {"name": "thigh_r", "parent": null, "side": "right", "centre": {"sphere_fit": ["femur_head_r"]},
+     "primary": {"axis": "y", "to": {"barycentre": ["femur_condyle_medial_r", "femur_condyle_lateral_r"]}},
+     "secondary": {"axis": "x", "from": ["femur_condyle_lateral_r"], "to": ["femur_condyle_medial_r"]}, "cross": "z"}]})", "t");
+  ASSERT_TRUE(recipe) << recipe.error().message;
+  auto ta = osteon::testing::truth_anatomy(parts);
+  auto f1 = compute_frames(reg->anatomy, *recipe);
+  auto f2 = compute_frames(ta, *recipe);
+  ASSERT_TRUE(f1 && f2);
+  const auto& A = (*f1)[0].frame; const auto& B = (*f2)[0].frame;
+  auto ang = [](glm::dvec3 a, glm::dvec3 b) { return std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * 180 / std::numbers::pi; };
+  fmt::print("thigh: centre {:.3f} mm, x {:.3f} y {:.3f} z {:.3f} deg\n", glm::length(A.centre - B.centre), ang(A.x, B.x), ang(A.y, B.y), ang(A.z, B.z));
 }
 
 }  // namespace

@@ -411,9 +411,16 @@ TEST(SyntheticPatient, CutAndHolesReindexTheTruth) {
   // one side holds the head, the other the condyles: one of them empties
   EXPECT_TRUE(cut.truth.at("femur_head_r").empty() != cut.truth.at("femur_condyle_medial_r").empty());
 
+  // and the other side (the indices of what stays shift the other way)
+  PatientPart other = whole;
+  cut_by_plane(other, c, -n);
+  expect_truth_on_kept_side(other, whole, [&](glm::dvec3 v) { return glm::dot(v - c, -n) >= 0.0; });
+  EXPECT_TRUE(other.truth.at("femur_head_r").empty() != cut.truth.at("femur_head_r").empty());
+
   PatientPart holed = whole;
   const auto& head = whole.truth.at("femur_head_r");
-  const std::vector<glm::dvec3> centres{whole.mesh.vertices[head[0]], whole.mesh.vertices[head[head.size() / 2]]};
+  const std::vector<glm::dvec3> centres{whole.mesh.vertices[head[0]], whole.mesh.vertices[head[head.size() / 2]],
+                                        whole.mesh.vertices[0], whole.mesh.vertices[whole.mesh.vertices.size() / 3]};
   const double radius = 12.0;
   punch_holes(holed, centres, radius);
   EXPECT_LT(holed.truth.at("femur_head_r").size(), head.size());
