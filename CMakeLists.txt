@@ -70,6 +70,7 @@ endif()
 
 add_subdirectory(rt_core)
 add_subdirectory(anatomy)
+add_subdirectory(registration)  # load time: the template onto a patient's meshes (osteon register)
 add_subdirectory(viz)
 add_subdirectory(drivers)
 add_subdirectory(firmware_bridge)

@@ -39,6 +39,7 @@ if(OSTEON_BUILD_TESTS)
     LIBS osteon::drivers osteon::hil_mocks LABELS unit)
   target_compile_options(osteon_drivers_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   add_subdirectory(viz)
+  add_subdirectory(registration)
   if(OSTEON_BUILD_APPS)
     osteon_add_test(osteon_bridge_tests SOURCES bridge/cia406_source_test.cpp bridge/recording_test.cpp bridge/pipeline_test.cpp
       bridge/config_test.cpp bridge/budget_test.cpp bridge/loop_thread_test.cpp

@@ -1,8 +1,8 @@
 # The osteon executable: argument parsing, printing and signal wiring around osteon::bridge.
 # `osteon demo` (and a kind = "mock" transport in `osteon run`) takes the mock mannequin from
 # osteon::hil_mocks through the bridge's transport factory seam.
-add_executable(osteon main.cpp)
-target_link_libraries(osteon PRIVATE osteon::bridge osteon::web osteon::hil_mocks osteon::viz osteon::outputs osteon::anatomy
+add_executable(osteon main.cpp register_cmd.cpp)
+target_link_libraries(osteon PRIVATE osteon::bridge osteon::web osteon::hil_mocks osteon::viz osteon::outputs osteon::registration osteon::anatomy
   osteon::rt_core CLI11::CLI11 fmt::fmt)
 osteon_target_warnings(osteon)
 # Only the libraries osteon calls end up NEEDED (assimp's config drags in draco and minizip),

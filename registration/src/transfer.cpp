@@ -1,0 +1,111 @@
+#include "transfer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace osteon::registration::detail {
+
+Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                    const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return {1.0, 0.0, 0.0};
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return {0.0, 1.0, 0.0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double v = d1 / (d1 - d3);
+    return {1.0 - v, v, 0.0};
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return {0.0, 0.0, 1.0};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double w = d2 / (d2 - d6);
+    return {1.0 - w, 0.0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0.0, 1.0 - w, w};
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0.0)) return {1.0, 0.0, 0.0};  // a degenerate triangle: its first corner
+  const double v = vb / denom, w = vc / denom;
+  return {1.0 - v - w, v, w};
+}
+
+namespace {
+// A point is in a region when every corner its closest point leans on is: the region's surface
+// is the template triangles whose corners are all labelled (and the labelled edges and
+// vertices), as subdividing a labelled mesh carries it (a midpoint is in iff both ends are).
+constexpr double kInside = 1.0 - 1e-6;
+}  // namespace
+
+TransferResult transfer_labels(const TransferSource& src, const Points& patient, double max_distance) {
+  const Points& V = *src.vertices;
+  const Triangles& T = *src.triangles;
+  TransferResult out;
+  out.region_points.resize(src.region_count);
+  out.point_part.assign(patient.size(), 0);
+  out.distance.assign(patient.size(), std::numeric_limits<double>::infinity());
+  if (V.empty() || T.empty()) return out;
+  // Vertex -> incident triangles (CSR).
+  std::vector<std::uint32_t> start(V.size() + 1, 0), tri_of;
+  for (const auto& t : T)
+    for (auto v : t) ++start[v + 1];
+  for (std::size_t i = 0; i < V.size(); ++i) start[i + 1] += start[i];
+  tri_of.resize(start.back());
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t ti = 0; ti < T.size(); ++ti)
+      for (auto v : T[ti]) tri_of[fill[v]++] = static_cast<std::uint32_t>(ti);
+  }
+  const PointIndex index(V);
+  std::vector<PointIndex::Hit> hits;
+  std::vector<std::uint16_t> cand;
+  for (std::size_t pi = 0; pi < patient.size(); ++pi) {
+    const Eigen::Vector3d& p = patient[pi];
+    index.nearest(p, 4, hits);
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t best_t = 0;
+    Eigen::Vector3d best_w(1.0, 0.0, 0.0);
+    for (const auto& h : hits) {
+      for (auto k = start[h.index]; k < start[h.index + 1]; ++k) {
+        const auto ti = tri_of[k];
+        const auto& t = T[ti];
+        const Eigen::Vector3d wts = closest_on_triangle(p, V[t[0]], V[t[1]], V[t[2]]);
+        const Eigen::Vector3d q = wts(0) * V[t[0]] + wts(1) * V[t[1]] + wts(2) * V[t[2]];
+        const double d2 = (q - p).squaredNorm();
+        if (d2 < best) {
+          best = d2;
+          best_t = ti;
+          best_w = wts;
+        }
+      }
+    }
+    if (!std::isfinite(best)) continue;  // an isolated template vertex (no triangle): no label
+    out.distance[pi] = std::sqrt(best);
+    out.point_part[pi] = (*src.triangle_part)[best_t];
+    if (out.distance[pi] > max_distance) continue;
+    const auto& t = T[best_t];
+    cand.clear();
+    for (auto v : t) cand.insert(cand.end(), (*src.vertex_regions)[v].begin(), (*src.vertex_regions)[v].end());
+    std::sort(cand.begin(), cand.end());
+    cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+    for (auto r : cand) {
+      double ind = 0.0;
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto& regs = (*src.vertex_regions)[t[k]];
+        if (std::binary_search(regs.begin(), regs.end(), r)) ind += best_w(static_cast<Eigen::Index>(k));
+      }
+      if (ind > kInside) out.region_points[r].push_back(static_cast<std::uint32_t>(pi));
+    }
+  }
+  return out;
+}
+
+}  // namespace osteon::registration::detail
