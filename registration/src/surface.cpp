@@ -74,8 +74,8 @@ std::vector<std::uint8_t> open_edge_vertices(std::size_t vertex_count, const Tri
     std::size_t j = i;
     while (j < edges.size() && edges[j] == edges[i]) ++j;
     if (j - i == 1) {
-      open[edges[i] >> 32] = 1;
-      open[edges[i] & 0xFFFFFFFFu] = 1;
+      open[static_cast<std::uint32_t>(edges[i] >> 32)] = 1;
+      open[static_cast<std::uint32_t>(edges[i] & 0xFFFFFFFFu)] = 1;
     }
     i = j;
   }

@@ -66,7 +66,10 @@ foreach(f usr/bin/osteon
           usr/share/osteon/examples/can-mannequin.toml
           usr/share/osteon/examples/demo-mannequin.toml
           usr/share/osteon/web/index.html usr/share/osteon/web/app.js usr/share/osteon/web/view3d.js
-          usr/share/osteon/web/style.css)
+          usr/share/osteon/web/style.css
+          usr/include/osteon/registration/register.hpp usr/lib/libosteon_registration.a
+          usr/share/osteon/template/template.json usr/share/osteon/template/femur_r.obj
+          usr/share/osteon/template/CREDITS.md)
   check("${f} in the package" EXISTS ${root}/${f})
 endforeach()
 if(EXISTS ${root}/etc)

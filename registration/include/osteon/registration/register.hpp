@@ -8,11 +8,14 @@
 //   3. similarity: trimmed ICP (Umeyama's closed form) from several starts (principal axes in
 //      every proper signed permutation; more starts, shifted along the part, for a partial
 //      scan), the best kept; the other side's part is tried too, so a left femur named femur_r
-//      is refused as such;
+//      is refused as such, and, when the fit is loose, the template's parts of like shape (a
+//      humerus given as a femur);
 //   4. non-rigid: optimal-step non-rigid ICP (Amberg, Romdhani, Vetter 2007): an affine
 //      transform per template vertex, a stiffness term over the template's edges lowered step
 //      by step, correspondences to the patient's nearest points (open edges, far points and
-//      opposed normals rejected), each step one sparse Cholesky solve (Eigen);
+//      opposed normals rejected), plus a symmetric term (each patient point pulls the closest
+//      point of the deformed surface, so vertices cannot slide along it), each step one sparse
+//      Cholesky solve (Eigen); a coarse template part is subdivided once first;
 //   5. transfer: each patient vertex takes the regions of the closest point of the deformed
 //      template's surface (barycentric weights over the triangle's corners, in when above one
 //      half), and its part for the skin.
