@@ -8,7 +8,7 @@ find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 
 add_library(osteon_registration
   src/template.cpp src/surface.cpp src/similarity.cpp src/nonrigid.cpp src/transfer.cpp
-  src/register.cpp src/report.cpp)
+  src/local_fit.cpp src/register.cpp src/report.cpp)
 add_library(osteon::registration ALIAS osteon_registration)
 set_target_properties(osteon_registration PROPERTIES EXPORT_NAME registration
   OUTPUT_NAME osteon_registration POSITION_INDEPENDENT_CODE ON)

@@ -1,5 +1,6 @@
 #include <osteon/registration/register.hpp>
 
+#include "local_fit.hpp"
 #include "nonrigid.hpp"
 #include "similarity.hpp"
 #include "surface.hpp"
@@ -8,13 +9,18 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <deque>
 #include <cstdio>
 #include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <set>
+#include <thread>
 
 namespace osteon::registration {
 
@@ -27,7 +33,11 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 constexpr std::size_t kSubdivideBelow = 700;  // template vertices
 constexpr double kShapeTolerance = 0.12;
-constexpr double kQuestionAbove = 0.015;      // relative similarity residual above which other parts are tried      // parts compared with a scan: principal spread ratios this close
+constexpr double kQuestionAbove = 0.015;
+constexpr std::size_t kMaxPieces = 64;        // parts of one mesh: placed piece by piece up to this many pieces
+constexpr int kPartRounds = 8;               // parts of one mesh: assignment and fit rounds
+constexpr double kPatchFraction = 0.6;        // local fit: the patch's radius over the part's principal spread
+constexpr double kMaxPatchShare = 0.6;        // local fit only for a region whose patch is at most this share      // relative similarity residual above which other parts are tried      // parts compared with a scan: principal spread ratios this close
 
 // The template parts one patient mesh holds, as one surface.
 struct Group {
@@ -157,7 +167,371 @@ struct Input {
   std::vector<std::string> part_names;
   Mesh mesh;
   Surface surface;
+  std::size_t origin = 0;                  // the input (file) it comes from
+  std::vector<std::uint32_t> to_original;  // a piece of it: vertex -> the file's vertex (empty: all of it)
 };
+
+// A mesh holding several parts as separate pieces (connected components: a segmentation exports
+// one shell per bone) is split into one mesh per part, each piece going to the part it fits
+// best, so that each part is registered exactly as a file of its own would be. Empty when the
+// pieces do not give every part its own (one shell for two parts): then the parts are
+// registered together.
+std::vector<Input> split_by_pieces(const Template& tmpl, const Input& x, const RegisterOptions& opt) {
+  std::vector<Input> out;
+  const auto comp = components(x.surface.points.size(), x.surface.triangles);
+  std::size_t ncomp = 0;
+  for (auto c : comp) ncomp = std::max<std::size_t>(ncomp, c + 1);
+  if (ncomp < x.part_names.size() || ncomp > kMaxPieces) return out;
+  const double u0 = 1.0;  // scale-free: residuals are compared relative to each part's size
+  std::vector<Points> piece(ncomp);
+  for (std::size_t i = 0; i < comp.size(); ++i) piece[comp[i]].push_back(x.surface.points[i] / u0);
+  std::vector<std::unique_ptr<Group>> single;
+  for (const auto& name : x.part_names) single.push_back(make_group(tmpl, {tmpl.find(name)}, opt.seed));
+  std::vector<std::uint32_t> owner(ncomp, 0xFFFFFFFFu);
+  std::vector<std::size_t> owned(x.part_names.size(), 0);
+  for (std::size_t c = 0; c < ncomp; ++c) {
+    if (piece[c].size() < 50) continue;  // a speck: no part's
+    // In the template's units (the unit factor from this piece's size, as for a whole mesh).
+    const Principal raw = principal_axes(piece[c]);
+    const double sp = std::sqrt(std::max(raw.variances(0), 0.0));
+    double best = std::numeric_limits<double>::infinity();
+    std::size_t bk = 0;
+    for (std::size_t k = 0; k < single.size(); ++k) {
+      const double ratio = sp / std::max(single[k]->length * tmpl.metres_per_unit, 1e-300);
+      const double u = (ratio > std::sqrt(1000.0) ? 1000.0 : 1.0) * tmpl.metres_per_unit;
+      Points P, cc;
+      for (const auto& q : piece[c]) P.push_back(q / u);
+      for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) cc.push_back(P[i]);
+      const double r = quick_rms(*single[k], cc, principal_axes(P)) / std::max(single[k]->rms_radius, 1e-300);
+      if (r < best) {
+        best = r;
+        bk = k;
+      }
+    }
+    owner[c] = static_cast<std::uint32_t>(bk);
+    owned[bk] += piece[c].size();
+  }
+  if (std::any_of(owned.begin(), owned.end(), [](std::size_t n) { return n == 0; })) return out;
+  for (std::size_t k = 0; k < x.part_names.size(); ++k) {
+    Input sub;
+    sub.file = x.file;
+    sub.part_names = {x.part_names[k]};
+    sub.origin = x.origin;
+    std::vector<std::uint32_t> local(x.mesh.vertices.size(), 0xFFFFFFFFu);
+    for (std::size_t j = 0; j < x.mesh.vertices.size(); ++j) {
+      if (owner[comp[x.surface.unique_of[j]]] != k) continue;
+      local[j] = static_cast<std::uint32_t>(sub.mesh.vertices.size());
+      sub.mesh.vertices.push_back(x.mesh.vertices[j]);
+      sub.to_original.push_back(static_cast<std::uint32_t>(j));
+    }
+    for (const auto& t : x.mesh.triangles)
+      if (local[t[0]] != 0xFFFFFFFFu && local[t[1]] != 0xFFFFFFFFu && local[t[2]] != 0xFFFFFFFFu)
+        sub.mesh.triangles.push_back({local[t[0]], local[t[1]], local[t[2]]});
+    sub.surface = weld(sub.mesh);
+    out.push_back(std::move(sub));
+  }
+  return out;
+}
+
+// One patient mesh registered: its report and, per unique position, its regions and part.
+struct Registered {
+  PartReport rep;
+  std::vector<std::string> region_names;                  // of its group
+  std::vector<std::vector<std::uint16_t>> point_regions;  // per unique position: kept regions
+  std::vector<std::string> point_bone;                    // per unique position
+  std::vector<std::string> left_out;
+};
+
+Result<Registered> register_one(const Template& tmpl, const Input& x, const RegisterOptions& opt,
+                                const std::function<void(const std::string&)>& say) {
+const auto t0 = Clock::now();
+  PartReport rep;
+  rep.mesh = x.file;
+  rep.parts = x.part_names;
+  rep.vertices = x.mesh.vertices.size();
+  rep.unique_vertices = x.surface.points.size();
+  say(fmt::format("{} ({}): {} vertices, {} unique", x.file, joined(x.part_names), rep.vertices, rep.unique_vertices));
+  std::vector<const TemplatePart*> parts;
+  for (const auto& p : x.part_names) parts.push_back(tmpl.find(p));
+  const auto group = make_group(tmpl, parts, opt.seed);
+  const Group& g = *group;
+
+  // Units: a factor of 1000 between metres and millimetres dwarfs people's differences.
+  const Principal raw_pc = principal_axes(x.surface.points);
+  const double sigma_patient = std::sqrt(std::max(raw_pc.variances(0), 0.0));
+  const double sigma_template_m = g.length * tmpl.metres_per_unit;
+  const double ratio = sigma_patient / std::max(sigma_template_m, 1e-300);
+  const bool mm = ratio > std::sqrt(1000.0);
+  rep.units = mm ? "mm" : "m";
+  const double u = (mm ? 1000.0 : 1.0) * tmpl.metres_per_unit;  // patient units per template unit
+  Points P(x.surface.points.size());
+  for (std::size_t i = 0; i < P.size(); ++i) P[i] = x.surface.points[i] / u;
+  const PointIndex pindex(P);
+  Points coarse, fine;
+  for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
+  for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
+  const Principal pc = principal_axes(P);
+
+  // Similarity from several starts.
+  bool extended = false;
+  say(fmt::format("{}: similarity", x.file));
+  const Fit fit = fit_group(g, coarse, fine, pc, pindex, true, &extended);
+  const Similarity& T = fit.ms.best.T;
+  rep.starts = fit.ms.starts;
+  rep.iterations = fit.ms.iterations;
+  rep.scale = T.s;
+  rep.similarity_rms = fit.ms.best.rms * u;
+  rep.relative_rms = fit.relative;
+  say(fmt::format("{}: similarity: {} starts{}, scale {:.4f}, residual {:.3g} {} ({:.2f} % of the part's size)", x.file,
+                  rep.starts, extended ? " (partial scan: shifted starts too)" : "", T.s, rep.similarity_rms,
+                  rep.units, 100.0 * fit.relative));
+  if (fit.relative > opt.max_relative_rms) {
+    // Name what it does look like.
+    std::string best_name;
+    double best_rel = fit.relative;
+    for (const auto& other : tmpl.parts) {
+      if (std::find(parts.begin(), parts.end(), &other) != parts.end()) continue;
+      const auto og = make_group(tmpl, {&other}, opt.seed);
+      const Fit of = fit_group(*og, coarse, fine, pc, pindex, false, nullptr);
+      if (of.relative < best_rel) {
+        best_rel = of.relative;
+        best_name = other.name;
+      }
+    }
+    const std::string looks = best_name.empty() || best_rel > opt.max_relative_rms
+                                  ? std::string("nothing in the template fits it better")
+                                  : fmt::format("it looks like {} ({:.1f} %)", best_name, 100.0 * best_rel);
+    return fail(ErrorKind::geometry,
+                fmt::format("{}: does not resemble {}: after the best similarity its surface is {:.1f} % of the "
+                            "part's size away (at most {:.1f} % is accepted); {}",
+                            x.file, joined(x.part_names, "+"), 100.0 * fit.relative, 100.0 * opt.max_relative_rms,
+                            looks));
+  }
+  // A scan that another part of like shape fits clearly better is not the named part (a
+  // humerus given as a femur, a femur named tibia_r). A partial scan's shape is not its
+  // part's, so it rarely finds a part of like shape to compare with. A scan that fits its part
+  // as closely as a correct long bone does (measured: 1.0-1.5 % under the warps of the tests)
+  // is not questioned, which keeps a whole patient's cost down.
+  if (fit.relative > kQuestionAbove) {
+    const Eigen::Vector2d ps = shape_of(pc);
+    double named_quick = -1.0;
+    for (const auto& other : tmpl.parts) {
+      if (std::find(parts.begin(), parts.end(), &other) != parts.end()) continue;
+      bool same_bone_other_side = false;
+      for (const auto* p : parts) same_bone_other_side |= tmpl.other_side(p->name) == &other;
+      if (same_bone_other_side) continue;  // the other-side check below
+      Points ov;
+      for (std::uint32_t v = 0; v < other.vertex_count; ++v)
+        ov.push_back(to_eigen(tmpl.anatomy.mesh.vertices[other.first_vertex + v]));
+      if ((shape_of(principal_axes(ov)) - ps).norm() > kShapeTolerance) continue;
+      if (named_quick < 0.0) named_quick = std::min(quick_rms(g, coarse, pc), fit.ms.best.rms);
+      const auto og = make_group(tmpl, {&other}, opt.seed);
+      const double r = quick_rms(*og, coarse, pc);
+      if (r < opt.other_part_ratio * named_quick)
+        return fail(ErrorKind::geometry,
+                    fmt::format("{}: does not resemble {}: it looks like {} (similarity residual {:.3g} {} against "
+                                "{:.3g} {} for {})",
+                                x.file, joined(x.part_names, "+"), other.name, r * u, rep.units, named_quick * u,
+                                rep.units, joined(x.part_names, "+")));
+    }
+  }
+  // The other side.
+  std::vector<const TemplatePart*> others;
+  for (const auto* p : parts)
+    if (const auto* o = tmpl.other_side(p->name); o != nullptr && std::find(parts.begin(), parts.end(), o) == parts.end())
+      others.push_back(o);
+  if (!others.empty() && others.size() == parts.size()) {
+    say(fmt::format("{}: the other side", x.file));
+    const auto og = make_group(tmpl, others, opt.seed);
+    const Fit of = fit_group(*og, coarse, fine, pc, pindex, extended, nullptr);
+    rep.other_side_rms = of.ms.best.rms * u;
+    say(fmt::format("{}: the other side fits with {:.3g} {} ({:.2f} %)", x.file, rep.other_side_rms, rep.units,
+                    100.0 * of.relative));
+    rep.starts += of.ms.starts;
+    rep.iterations += of.ms.iterations;
+    if (of.ms.best.rms < opt.other_side_ratio * fit.ms.best.rms) {
+      std::vector<std::string> names;
+      for (const auto* o : others) names.push_back(o->name);
+      return fail(ErrorKind::geometry,
+                  fmt::format("{}: looks like the other side: {} fits it with a residual of {:.3g} {} against "
+                              "{:.3g} {} for {}",
+                              x.file, joined(names, "+"), of.ms.best.rms * u, rep.units, rep.similarity_rms,
+                              rep.units, joined(x.part_names, "+")));
+    }
+  }
+
+  // Non-rigid.
+  say(fmt::format("{}: non-rigid", x.file));
+  Points placed(g.vertices.size());
+  for (std::size_t i = 0; i < placed.size(); ++i) placed[i] = T.apply(g.vertices[i]);
+  // Several parts in one mesh (a pelvis of three, a knee of two) were placed as one; each part
+  // of a person sits a little differently against the others, so each is refined by its own
+  // similarity, from the patient points nearest to it.
+  std::vector<std::uint32_t> vertex_part(g.vertices.size(), 0);
+  for (std::size_t ti = 0; ti < g.triangles.size(); ++ti)
+    for (auto v : g.triangles[ti]) vertex_part[v] = g.triangle_part[ti];
+  std::vector<double> part_length(parts.size(), g.length);
+  if (parts.size() > 1) {
+    // Alternate: each patient point to the part whose placed surface is nearest, each part's
+    // similarity from its points.
+    std::vector<Points> samples(parts.size());
+    for (std::size_t i = 0; i < g.samples.points.size(); ++i)
+      samples[g.triangle_part[g.samples.triangle[i]]].push_back(g.samples.points[i]);
+    std::vector<std::unique_ptr<PointIndex>> sindex(parts.size());
+    std::vector<Similarity> Tk(parts.size(), T);
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      if (samples[k].size() < 16) continue;
+      sindex[k] = std::make_unique<PointIndex>(samples[k]);
+      part_length[k] = std::sqrt(std::max(principal_axes(samples[k]).variances(0), 0.0));
+    }
+    for (int round = 0; round < kPartRounds; ++round) {
+      std::vector<Points> mine(parts.size());
+      for (const auto& p : fine) {
+        double best = std::numeric_limits<double>::infinity();
+        std::size_t bk = 0;
+        for (std::size_t k = 0; k < parts.size(); ++k) {
+          if (!sindex[k]) continue;
+          const double d = sindex[k]->nearest(Tk[k].inverse(p)).squared_distance * Tk[k].s * Tk[k].s;
+          if (d < best) {
+            best = d;
+            bk = k;
+          }
+        }
+        mine[bk].push_back(p);
+      }
+      for (std::size_t k = 0; k < parts.size(); ++k) {
+        if (!sindex[k] || mine[k].size() < 16) continue;
+        const IcpTarget target{&samples[k], sindex[k].get(), 0.8 * T.s, 1.25 * T.s, 0.9};
+        const IcpResult own = icp_similarity(target, mine[k], Tk[k], 30);
+        rep.iterations += own.iterations;
+        Tk[k] = own.T;
+        if (round == kPartRounds - 1)
+          say(fmt::format("{}: {} on its own: scale {:.4f}, residual {:.3g} {} ({} points)", x.file, parts[k]->name,
+                          own.T.s, own.rms * u, rep.units, mine[k].size()));
+      }
+    }
+    for (std::size_t v = 0; v < placed.size(); ++v) placed[v] = Tk[vertex_part[v]].apply(g.vertices[v]);
+  }
+
+  Points normals = x.surface.normals;
+  NonrigidTarget nt;
+  nt.points = &P;
+  nt.normals = &normals;
+  nt.boundary = &x.surface.boundary;
+  nt.index = &pindex;
+  nt.flip_normals = normals_opposed(placed, g.triangles, nt);
+  nt.pulling = subsample(P.size(), opt.fine_points, opt.seed + 2);
+  NonrigidOptions nopt;
+  const NonrigidResult nr = nonrigid_icp(placed, g.triangles, nt, nopt);
+  rep.iterations += nr.iterations;
+
+  // Transfer.
+  TransferSource ts{&nr.deformed, &g.triangles, &g.triangle_part, &g.vertex_regions, g.region_names.size()};
+  const double max_dist = 0.05 * g.rms_radius * T.s;
+  TransferResult tr = transfer_labels(ts, P, max_dist);
+  // A region that is a small part of its bone again from its own patch, fitted as one affine
+  // piece (local_fit.hpp).
+  if (opt.local_fit) {
+    const LocalTarget lt{&P, &x.surface.boundary, &pindex};
+    std::vector<std::uint32_t> near;
+    Points subset;
+    for (std::size_t r = 0; r < g.region_names.size(); ++r) {
+      const auto& rv = g.region_vertices[r];
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      for (auto v : rv) b += placed[v];
+      b /= static_cast<double>(rv.size());
+      double extent = 0.0;
+      for (auto v : rv) extent = std::max(extent, (placed[v] - b).norm());
+      // The patch stays on the parts the region lies on (a knee's femur, not its tibia).
+      std::vector<std::uint8_t> own_part(parts.size(), 0);
+      double length = 0.0;
+      for (auto v : rv) {
+        own_part[vertex_part[v]] = 1;
+        length = std::max(length, part_length[vertex_part[v]]);
+      }
+      const double rho = std::max(kPatchFraction * length * T.s, 1.5 * extent);
+      std::vector<std::uint32_t> patch;
+      std::vector<std::uint8_t> in_patch(placed.size(), 0);
+      std::size_t own_vertices = 0;
+      for (std::uint32_t v = 0; v < placed.size(); ++v) {
+        if (own_part[vertex_part[v]] == 0) continue;
+        ++own_vertices;
+        if ((placed[v] - b).norm() <= rho) {
+          patch.push_back(v);
+          in_patch[v] = 1;
+        }
+      }
+      if (static_cast<double>(patch.size()) > kMaxPatchShare * static_cast<double>(own_vertices)) continue;
+      const Points fitted = fit_patch_affine(placed, patch, lt, max_dist);
+      Triangles tris;
+      std::vector<std::uint32_t> tri_part;
+      for (std::size_t ti = 0; ti < g.triangles.size(); ++ti) {
+        const auto& t = g.triangles[ti];
+        if (in_patch[t[0]] && in_patch[t[1]] && in_patch[t[2]]) {
+          tris.push_back(t);
+          tri_part.push_back(g.triangle_part[ti]);
+        }
+      }
+      Eigen::Vector3d fb = Eigen::Vector3d::Zero();
+      for (auto v : rv) fb += fitted[v];
+      fb /= static_cast<double>(rv.size());
+      pindex.within(fb, extent * 1.2 + max_dist, near);
+      // Only the points of the region's own parts (a femoral condyle lies a few mm above the
+      // tibial plateau).
+      std::erase_if(near, [&](std::uint32_t i) { return own_part[tr.point_part[i]] == 0; });
+      std::sort(near.begin(), near.end());
+      subset.clear();
+      for (auto i : near) subset.push_back(P[i]);
+      const TransferSource rs{&fitted, &tris, &tri_part, &g.vertex_regions, g.region_names.size()};
+      const TransferResult sub = transfer_labels(rs, subset, max_dist);
+      auto& dst = tr.region_points[r];
+      dst.clear();
+      for (auto k : sub.region_points[r]) dst.push_back(near[k]);
+    }
+  }
+  {
+    std::vector<double> d;
+    d.reserve(tr.distance.size());
+    for (double v : tr.distance)
+      if (std::isfinite(v)) d.push_back(v * u);
+    double sum = 0.0;
+    for (double v : d) sum += v * v;
+    rep.rms = d.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(d.size()));
+    if (!d.empty()) {
+      const auto k = static_cast<std::size_t>(0.95 * static_cast<double>(d.size() - 1));
+      std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
+      rep.p95 = d[k];
+    }
+  }
+  // Regions: coverage from the template side, vertices from the patient side.
+  std::vector<std::vector<std::uint16_t>> point_regions(P.size());
+  std::vector<std::string> left_out;
+  for (std::size_t r = 0; r < g.region_names.size(); ++r) {
+    RegionReport rr;
+    rr.name = g.region_names[r];
+    std::size_t matched = 0;
+    for (auto v : g.region_vertices[r]) matched += nr.matched[v];
+    rr.coverage = static_cast<double>(matched) / static_cast<double>(g.region_vertices[r].size());
+    rr.kept = rr.coverage >= opt.min_region_coverage && !tr.region_points[r].empty();
+    if (rr.kept) {
+      for (auto p : tr.region_points[r]) point_regions[p].push_back(static_cast<std::uint16_t>(r));
+    } else {
+      left_out.push_back(rr.name);
+    }
+    rep.regions.push_back(std::move(rr));
+  }
+  rep.verdict = left_out.empty() ? "ok" : "partial: left out " + joined(left_out, ", ");
+  rep.seconds = seconds_since(t0);
+  say(fmt::format("{}: {} in {:.2f} s (residual {:.3g} {} RMS)", x.file, rep.verdict, rep.seconds, rep.rms, rep.units));
+  Registered out;
+  out.region_names = g.region_names;
+  out.point_regions = std::move(point_regions);
+  out.point_bone.resize(P.size());
+  for (std::size_t i = 0; i < P.size(); ++i) out.point_bone[i] = g.parts[tr.point_part[i]]->bone;
+  out.left_out = std::move(left_out);
+  out.rep = std::move(rep);
+  return out;
+}
 
 }  // namespace
 
@@ -190,8 +564,51 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
     if (x.surface.points.size() < 10)
       return fail(ErrorKind::invalid, fmt::format("{}: only {} distinct vertices: not a bone surface", x.file,
                                                   x.surface.points.size()));
+    x.origin = in.size();
     in.push_back(std::move(x));
   }
+  // What is registered: every file, or its pieces, one per part.
+  std::deque<Input> pieces;  // (a deque: the pointers in `work` stay valid)
+  std::vector<const Input*> work;
+  for (const auto& x : in) {
+    if (x.part_names.size() > 1) {
+      auto split = split_by_pieces(tmpl, x, opt);
+      if (!split.empty()) {
+        say(fmt::format("{}: {} parts in separate pieces: each registered on its own", x.file, split.size()));
+        for (auto& p : split) work.push_back(&pieces.emplace_back(std::move(p)));
+        continue;
+      }
+    }
+    work.push_back(&x);
+  }
+
+  // Every input on a worker (at most opt.threads, one per core by default), in input order.
+  std::vector<std::optional<Result<Registered>>> done(work.size());
+  {
+    std::mutex say_mutex;
+    const std::function<void(const std::string&)> say_locked = [&](const std::string& m) {
+      const std::lock_guard<std::mutex> lock(say_mutex);
+      say(m);
+    };
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+      for (std::size_t i = next++; i < work.size(); i = next++) {
+        try {
+          done[i] = register_one(tmpl, *work[i], opt, say_locked);
+        } catch (const std::exception& e) {  // allocation, mostly: an error, not a crash
+          done[i] = fail(ErrorKind::internal, fmt::format("{}: registration failed: {}", work[i]->file, e.what()));
+        }
+      }
+    };
+    const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+    const auto n = static_cast<unsigned>(std::min<std::size_t>(opt.threads > 0 ? opt.threads : hw, work.size()));
+    std::vector<std::thread> pool;
+    for (unsigned k = 1; k < n; ++k) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+  }
+  for (auto& d : done)
+    if (!d->has_value()) return std::unexpected(d->error());
 
   Registration reg;
   std::uint32_t offset = 0;
@@ -199,199 +616,51 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
   std::map<std::string, std::vector<std::pair<std::uint32_t, std::uint32_t>>> skin;
   std::map<std::string, std::string> dropped;                  // region -> the file that did not keep it
   std::set<std::string> seen;                                  // regions of the given parts
-  for (std::size_t ii = 0; ii < in.size(); ++ii) {
-    auto& x = in[ii];
-    const auto t0 = Clock::now();
-    PartReport rep;
-    rep.mesh = x.file;
-    rep.parts = x.part_names;
-    rep.vertices = x.mesh.vertices.size();
-    rep.unique_vertices = x.surface.points.size();
-    say(fmt::format("{} ({}): {} vertices, {} unique", x.file, joined(x.part_names), rep.vertices, rep.unique_vertices));
-    std::vector<const TemplatePart*> parts;
-    for (const auto& p : x.part_names) parts.push_back(tmpl.find(p));
-    const auto group = make_group(tmpl, parts, opt.seed);
-    const Group& g = *group;
-
-    // Units: a factor of 1000 between metres and millimetres dwarfs people's differences.
-    const Principal raw_pc = principal_axes(x.surface.points);
-    const double sigma_patient = std::sqrt(std::max(raw_pc.variances(0), 0.0));
-    const double sigma_template_m = g.length * tmpl.metres_per_unit;
-    const double ratio = sigma_patient / std::max(sigma_template_m, 1e-300);
-    const bool mm = ratio > std::sqrt(1000.0);
-    rep.units = mm ? "mm" : "m";
-    if (ii == 0) {
+  for (std::size_t wi = 0; wi < work.size(); ++wi) {  // units: one patient, one unit
+    const PartReport& rep = (*done[wi])->rep;
+    if (wi == 0) {
       reg.units = rep.units;
     } else if (rep.units != reg.units) {
       return fail(ErrorKind::invalid,
-                  fmt::format("{}: its size says {} where {}'s says {}: one patient's meshes share their units", x.file,
-                              rep.units, in[0].file, reg.units));
+                  fmt::format("{}: its size says {} where {}'s says {}: one patient's meshes share their units",
+                              work[wi]->file, rep.units, work[0]->file, reg.units));
     }
-    const double u = (mm ? 1000.0 : 1.0) * tmpl.metres_per_unit;  // patient units per template unit
-    Points P(x.surface.points.size());
-    for (std::size_t i = 0; i < P.size(); ++i) P[i] = x.surface.points[i] / u;
-    const PointIndex pindex(P);
-    Points coarse, fine;
-    for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
-    for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
-    const Principal pc = principal_axes(P);
-
-    // Similarity from several starts.
-    bool extended = false;
-    say(fmt::format("{}: similarity", x.file));
-    const Fit fit = fit_group(g, coarse, fine, pc, pindex, true, &extended);
-    const Similarity& T = fit.ms.best.T;
-    rep.starts = fit.ms.starts;
-    rep.iterations = fit.ms.iterations;
-    rep.scale = T.s;
-    rep.similarity_rms = fit.ms.best.rms * u;
-    rep.relative_rms = fit.relative;
-    say(fmt::format("{}: similarity: {} starts{}, scale {:.4f}, residual {:.3g} {} ({:.2f} % of the part's size)", x.file,
-                    rep.starts, extended ? " (partial scan: shifted starts too)" : "", T.s, rep.similarity_rms,
-                    rep.units, 100.0 * fit.relative));
-    if (fit.relative > opt.max_relative_rms) {
-      // Name what it does look like.
-      std::string best_name;
-      double best_rel = fit.relative;
-      for (const auto& other : tmpl.parts) {
-        if (std::find(parts.begin(), parts.end(), &other) != parts.end()) continue;
-        const auto og = make_group(tmpl, {&other}, opt.seed);
-        const Fit of = fit_group(*og, coarse, fine, pc, pindex, false, nullptr);
-        if (of.relative < best_rel) {
-          best_rel = of.relative;
-          best_name = other.name;
+  }
+  for (std::size_t ii = 0; ii < in.size(); ++ii) {
+    const Input& x = in[ii];
+    // Every stored vertex's regions and bone, from the registrations of the file or its pieces
+    // (an STL's repeats all take their unique position's labels).
+    const std::string none;
+    std::vector<std::vector<const std::string*>> vregions(x.mesh.vertices.size());
+    std::vector<const std::string*> vbone(x.mesh.vertices.size(), &none);
+    for (std::size_t wi = 0; wi < work.size(); ++wi) {
+      if (work[wi]->origin != ii) continue;
+      const Input& w = *work[wi];
+      Registered& one = **done[wi];
+      for (const auto& r : one.region_names) seen.insert(r);
+      for (const auto& r : one.left_out) dropped.emplace(r, x.file);
+      std::vector<std::size_t> counts(one.region_names.size(), 0);
+      for (std::size_t j = 0; j < w.mesh.vertices.size(); ++j) {
+        const auto orig = w.to_original.empty() ? j : std::size_t{w.to_original[j]};
+        const auto uj = w.surface.unique_of[j];
+        for (auto r : one.point_regions[uj]) {
+          vregions[orig].push_back(&one.region_names[r]);
+          ++counts[r];
         }
+        vbone[orig] = &one.point_bone[uj];
       }
-      const std::string looks = best_name.empty() || best_rel > opt.max_relative_rms
-                                    ? std::string("nothing in the template fits it better")
-                                    : fmt::format("it looks like {} ({:.1f} %)", best_name, 100.0 * best_rel);
-      return fail(ErrorKind::geometry,
-                  fmt::format("{}: does not resemble {}: after the best similarity its surface is {:.1f} % of the "
-                              "part's size away (at most {:.1f} % is accepted); {}",
-                              x.file, joined(x.part_names, "+"), 100.0 * fit.relative, 100.0 * opt.max_relative_rms,
-                              looks));
+      for (std::size_t r = 0; r < one.rep.regions.size(); ++r) one.rep.regions[r].vertices = counts[r];
+      reg.parts.push_back(std::move(one.rep));
     }
-    // A scan that another part of like shape fits clearly better is not the named part (a
-    // humerus given as a femur, a femur named tibia_r). A partial scan's shape is not its
-    // part's, so it rarely finds a part of like shape to compare with. A scan that fits its part
-    // as closely as a correct long bone does (measured: 1.0-1.5 % under the warps of the tests)
-    // is not questioned, which keeps a whole patient's cost down.
-    if (fit.relative > kQuestionAbove) {
-      const Eigen::Vector2d ps = shape_of(pc);
-      double named_quick = -1.0;
-      for (const auto& other : tmpl.parts) {
-        if (std::find(parts.begin(), parts.end(), &other) != parts.end()) continue;
-        bool same_bone_other_side = false;
-        for (const auto* p : parts) same_bone_other_side |= tmpl.other_side(p->name) == &other;
-        if (same_bone_other_side) continue;  // the other-side check below
-        Points ov;
-        for (std::uint32_t v = 0; v < other.vertex_count; ++v)
-          ov.push_back(to_eigen(tmpl.anatomy.mesh.vertices[other.first_vertex + v]));
-        if ((shape_of(principal_axes(ov)) - ps).norm() > kShapeTolerance) continue;
-        if (named_quick < 0.0) named_quick = std::min(quick_rms(g, coarse, pc), fit.ms.best.rms);
-        const auto og = make_group(tmpl, {&other}, opt.seed);
-        const double r = quick_rms(*og, coarse, pc);
-        if (r < opt.other_part_ratio * named_quick)
-          return fail(ErrorKind::geometry,
-                      fmt::format("{}: does not resemble {}: it looks like {} (similarity residual {:.3g} {} against "
-                                  "{:.3g} {} for {})",
-                                  x.file, joined(x.part_names, "+"), other.name, r * u, rep.units, named_quick * u,
-                                  rep.units, joined(x.part_names, "+")));
-      }
-    }
-    // The other side.
-    std::vector<const TemplatePart*> others;
-    for (const auto* p : parts)
-      if (const auto* o = tmpl.other_side(p->name); o != nullptr && std::find(parts.begin(), parts.end(), o) == parts.end())
-        others.push_back(o);
-    if (!others.empty() && others.size() == parts.size()) {
-      say(fmt::format("{}: the other side", x.file));
-      const auto og = make_group(tmpl, others, opt.seed);
-      const Fit of = fit_group(*og, coarse, fine, pc, pindex, extended, nullptr);
-      rep.other_side_rms = of.ms.best.rms * u;
-      say(fmt::format("{}: the other side fits with {:.3g} {} ({:.2f} %)", x.file, rep.other_side_rms, rep.units,
-                      100.0 * of.relative));
-      rep.starts += of.ms.starts;
-      rep.iterations += of.ms.iterations;
-      if (of.ms.best.rms < opt.other_side_ratio * fit.ms.best.rms) {
-        std::vector<std::string> names;
-        for (const auto* o : others) names.push_back(o->name);
-        return fail(ErrorKind::geometry,
-                    fmt::format("{}: looks like the other side: {} fits it with a residual of {:.3g} {} against "
-                                "{:.3g} {} for {}",
-                                x.file, joined(names, "+"), of.ms.best.rms * u, rep.units, rep.similarity_rms,
-                                rep.units, joined(x.part_names, "+")));
-      }
-    }
-
-    // Non-rigid.
-    say(fmt::format("{}: non-rigid", x.file));
-    Points placed(g.vertices.size());
-    for (std::size_t i = 0; i < placed.size(); ++i) placed[i] = T.apply(g.vertices[i]);
-    Points normals = x.surface.normals;
-    NonrigidTarget nt;
-    nt.points = &P;
-    nt.normals = &normals;
-    nt.boundary = &x.surface.boundary;
-    nt.index = &pindex;
-    nt.flip_normals = normals_opposed(placed, g.triangles, nt);
-    nt.pulling = subsample(P.size(), opt.fine_points, opt.seed + 2);
-    NonrigidOptions nopt;
-    const NonrigidResult nr = nonrigid_icp(placed, g.triangles, nt, nopt);
-    rep.iterations += nr.iterations;
-
-    // Transfer.
-    TransferSource ts{&nr.deformed, &g.triangles, &g.triangle_part, &g.vertex_regions, g.region_names.size()};
-    const double max_dist = 0.05 * g.rms_radius * T.s;
-    const TransferResult tr = transfer_labels(ts, P, max_dist);
-    {
-      std::vector<double> d;
-      d.reserve(tr.distance.size());
-      for (double v : tr.distance)
-        if (std::isfinite(v)) d.push_back(v * u);
-      double sum = 0.0;
-      for (double v : d) sum += v * v;
-      rep.rms = d.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(d.size()));
-      if (!d.empty()) {
-        const auto k = static_cast<std::size_t>(0.95 * static_cast<double>(d.size() - 1));
-        std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(k), d.end());
-        rep.p95 = d[k];
-      }
-    }
-    // Regions: coverage from the template side, vertices from the patient side.
-    std::vector<std::vector<std::uint16_t>> point_regions(P.size());
-    std::vector<std::string> left_out;
-    for (std::size_t r = 0; r < g.region_names.size(); ++r) {
-      seen.insert(g.region_names[r]);
-      RegionReport rr;
-      rr.name = g.region_names[r];
-      std::size_t matched = 0;
-      for (auto v : g.region_vertices[r]) matched += nr.matched[v];
-      rr.coverage = static_cast<double>(matched) / static_cast<double>(g.region_vertices[r].size());
-      rr.kept = rr.coverage >= opt.min_region_coverage && !tr.region_points[r].empty();
-      if (rr.kept) {
-        for (auto p : tr.region_points[r]) point_regions[p].push_back(static_cast<std::uint16_t>(r));
-      } else {
-        left_out.push_back(rr.name);
-        dropped.emplace(rr.name, x.file);
-      }
-      rep.regions.push_back(std::move(rr));
-    }
-    // Out to every stored vertex (an STL's repeats all take their unique position's labels).
-    std::vector<std::size_t> counts(g.region_names.size(), 0);
     std::string run_bone;
     std::uint32_t run_first = 0;
     auto close_run = [&](std::uint32_t last) {
       if (!run_bone.empty()) skin[run_bone].emplace_back(run_first, last);
     };
     for (std::size_t j = 0; j < x.mesh.vertices.size(); ++j) {
-      const auto uj = x.surface.unique_of[j];
       const auto gj = offset + static_cast<std::uint32_t>(j);
-      for (auto r : point_regions[uj]) {
-        regions[g.region_names[r]].push_back(gj);
-        ++counts[r];
-      }
-      const std::string& bone = g.parts[tr.point_part[uj]]->bone;
+      for (const auto* r : vregions[j]) regions[*r].push_back(gj);
+      const std::string& bone = *vbone[j];
       if (j == 0 || bone != run_bone) {
         if (j > 0) close_run(gj - 1);
         run_bone = bone;
@@ -399,10 +668,6 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
       }
     }
     close_run(offset + static_cast<std::uint32_t>(x.mesh.vertices.size()) - 1);
-    for (std::size_t r = 0; r < rep.regions.size(); ++r) rep.regions[r].vertices = counts[r];
-    rep.verdict = left_out.empty() ? "ok" : "partial: left out " + joined(left_out, ", ");
-    rep.seconds = seconds_since(t0);
-    say(fmt::format("{}: {} in {:.2f} s (residual {:.3g} {} RMS)", x.file, rep.verdict, rep.seconds, rep.rms, rep.units));
 
     // The patient's own mesh, as stored.
     reg.anatomy.mesh_files.push_back(x.file);
@@ -410,7 +675,6 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
     for (const auto& t : x.mesh.triangles) reg.anatomy.mesh.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
     reg.anatomy.mesh.vertices.insert(reg.anatomy.mesh.vertices.end(), x.mesh.vertices.begin(), x.mesh.vertices.end());
     offset += static_cast<std::uint32_t>(x.mesh.vertices.size());
-    reg.parts.push_back(std::move(rep));
   }
   // A region is whole only when every part that holds some of it was given and kept it.
   for (const auto& [name, idx] : tmpl.anatomy.regions) {

@@ -115,6 +115,30 @@ void subdivide(Points& points, Triangles& triangles, std::vector<std::vector<std
   triangle_part = std::move(parts);
 }
 
+std::vector<std::uint32_t> components(std::size_t vertex_count, const Triangles& triangles) {
+  std::vector<std::uint32_t> parent(vertex_count);
+  for (std::size_t i = 0; i < vertex_count; ++i) parent[i] = static_cast<std::uint32_t>(i);
+  auto find = [&](std::uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const auto& t : triangles) {
+    const auto a = find(t[0]);
+    for (std::size_t k = 1; k < 3; ++k) {
+      const auto b = find(t[k]);
+      if (a != b) parent[b] = a;
+    }
+  }
+  std::vector<std::uint32_t> label(vertex_count), id(vertex_count, 0xFFFFFFFFu);
+  std::uint32_t next = 0;
+  for (std::size_t i = 0; i < vertex_count; ++i) {
+    const auto r = find(static_cast<std::uint32_t>(i));
+    if (id[r] == 0xFFFFFFFFu) id[r] = next++;
+    label[i] = id[r];
+  }
+  return label;
+}
+
 Samples sample_surface(const Points& points, const Triangles& triangles, std::size_t count, std::uint32_t seed) {
   Samples out;
   if (triangles.empty()) {  // a point set: its own points, evenly picked

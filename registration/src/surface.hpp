@@ -38,6 +38,9 @@ void compute_normals(const Points& points, const Triangles& triangles, Points& n
 void subdivide(Points& points, Triangles& triangles, std::vector<std::vector<std::uint16_t>>& vertex_regions,
                std::vector<std::uint32_t>& triangle_part);
 
+// The connected component of every vertex (0, 1, ...; by shared triangle corners).
+[[nodiscard]] std::vector<std::uint32_t> components(std::size_t vertex_count, const Triangles& triangles);
+
 // Points uniformly by area on the triangles (deterministic for a seed); each carries its
 // triangle (for labels and parts).
 struct Samples {

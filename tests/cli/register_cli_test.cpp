@@ -177,21 +177,24 @@ std::filesystem::path register_one_mesh(const TempDir& dir) {
   return r.status == 0 ? out : std::filesystem::path{};
 }
 
-TEST(CliRegister, OneMeshHoldingTwoPartsRegistersAsOneGroupAndGivesTheSameThigh) {
+TEST(CliRegister, OneMeshHoldingTwoPartsRegistersEachPartAndGivesTheSameThigh) {
   TempDir dir;
   const auto one = register_one_mesh(dir);
   ASSERT_FALSE(one.empty());
   const auto rep = read_json(dir.path() / "one/report.json");
-  ASSERT_EQ(rep["parts"].size(), 1u) << rep.dump(1);
-  EXPECT_EQ(rep["parts"][0]["parts"], nlohmann::json({"femur_r", "tibia_r"})) << rep.dump(1);
+  // The two parts are separate pieces of the file: each registered on its own, one report entry each.
+  ASSERT_EQ(rep["parts"].size(), 2u) << rep.dump(1);
+  EXPECT_EQ(rep["parts"][0]["parts"], nlohmann::json({"femur_r"})) << rep.dump(1);
+  EXPECT_EQ(rep["parts"][1]["parts"], nlohmann::json({"tibia_r"})) << rep.dump(1);
   EXPECT_EQ(rep["parts"][0]["units"], "mm");
+  EXPECT_EQ(rep["parts"][0]["mesh"], rep["parts"][1]["mesh"]);
   auto anatomy = osteon::load_anatomy(one);
   ASSERT_TRUE(anatomy) << anatomy.error().message;
   for (const char* region : {"femur_head_r", "femur_condyle_medial_r", "femur_condyle_lateral_r"})
     EXPECT_EQ(anatomy->regions.count(region), 1u) << region;
 
-  // The same thigh as from two files (femur_r.ply, tibia_r.ply): centre within 3 mm, axes within
-  // 6 degrees (measured: 4.1 degrees for x and z, from the condyles; y agrees closer).
+  // The same thigh as from two files (femur_r.ply, tibia_r.ply): each part is registered as a
+  // file of its own would be, so to 0.1 mm and 0.1 degree.
   const auto& parts = knee_patient();
   ASSERT_TRUE(osteon::save_mesh(parts[0].mesh, dir.path() / "femur_r.ply"));
   ASSERT_TRUE(osteon::save_mesh(parts[1].mesh, dir.path() / "tibia_r.ply"));
@@ -206,21 +209,20 @@ TEST(CliRegister, OneMeshHoldingTwoPartsRegistersAsOneGroupAndGivesTheSameThigh)
   const auto* tb = find_bone(b, "thigh_r");
   ASSERT_TRUE(ta != nullptr && tb != nullptr) << a.dump() << b.dump();
   const auto vec = [](const nlohmann::json& j) { return glm::dvec3(j[0].get<double>(), j[1].get<double>(), j[2].get<double>()); };
-  EXPECT_LT(glm::length(vec((*ta)["centre"]) - vec((*tb)["centre"])), 3.0) << ta->dump() << tb->dump();
+  EXPECT_LT(glm::length(vec((*ta)["centre"]) - vec((*tb)["centre"])), 0.1) << ta->dump() << tb->dump();
   for (const char* axis : {"x", "y", "z"})
-    EXPECT_LT(osteon::test::angle_deg(vec((*ta)[axis]), vec((*tb)[axis])), 6.0) << axis;
+    EXPECT_LT(osteon::test::angle_deg(vec((*ta)[axis]), vec((*tb)[axis])), 0.1) << axis;
   EXPECT_TRUE(has(skipped_names(a), "hips")) << a.dump();
 }
 
-// Disabled: on this synthetic knee the one-file form leaves the tibia's regions out
-// (tibia_intercondylar_r and tibia_malleolus_r under min_region_coverage, even with no warp at
-// all), where two files keep them. Enable when the grouped registration keeps them.
-TEST(CliRegister, DISABLED_OneMeshHoldingTwoPartsGivesTheShinToo) {
+// The one-file form keeps the tibia's regions too (it left them out before the file was split
+// into its pieces: tibia_intercondylar_r and tibia_malleolus_r under min_region_coverage).
+TEST(CliRegister, OneMeshHoldingTwoPartsGivesTheShinToo) {
   TempDir dir;
   const auto one = register_one_mesh(dir);
   ASSERT_FALSE(one.empty());
   const auto rep = read_json(dir.path() / "one/report.json");
-  EXPECT_EQ(rep["parts"][0]["verdict"], "ok") << rep.dump(1);
+  for (const auto& p : rep["parts"]) EXPECT_EQ(p["verdict"], "ok") << rep.dump(1);
   const auto f = frames_of(one, "thigh_r,shin_r", dir);
   EXPECT_NE(find_bone(f, "shin_r"), nullptr) << f.dump();
 }

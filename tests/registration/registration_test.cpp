@@ -168,10 +168,14 @@ TEST(Registration, FemurWithAnteversionChange) {
 // A whole patient: every part in one scan frame (one body similarity), each its own mesh; the
 // 13 seed bones against the truth's.
 TEST(Registration, WholePatientThirteenBones) {
+  // Dense, the 1 mm and 1 degree; the small meshes of the sanitizer and cross builds
+  // (800 vertices a part: labels a few vertices wide) are held to 3 mm and 3 degrees.
 #ifdef OSTEON_REGISTRATION_SMALL
   const std::size_t per_part = 800;
+  constexpr double kWholeMm = 3.0, kWholeDeg = 3.0;
 #else
-  const std::size_t per_part = 4000;
+  constexpr double kWholeMm = 1.0, kWholeDeg = 1.0;
+  const std::size_t per_part = 20000;  // 29k-76k vertices a part, 1.03 million in all
 #endif
   auto w = warped(11, per_part);
   std::vector<std::string> names;
@@ -188,8 +192,8 @@ TEST(Registration, WholePatientThirteenBones) {
   const auto e = compare_frames(got, osteon::testing::truth_anatomy(parts), builtin_recipe());
   ASSERT_EQ(e.size(), 13u);
   for (const auto& [bone, err] : e) {
-    EXPECT_LT(err.centre_mm, 3.0) << bone;
-    EXPECT_LT(err.axis_deg, 3.0) << bone;
+    EXPECT_LT(err.centre_mm, kWholeMm) << bone;
+    EXPECT_LT(err.axis_deg, kWholeDeg) << bone;
   }
   // The skin gives every patient vertex to a bone.
   std::size_t skinned = 0;
@@ -496,5 +500,28 @@ TEST(Registration, SavedManifestLoads) {
   const auto json = report_to_json(*reg);
   EXPECT_NE(json.find("\"verdict\": \"ok\""), std::string::npos) << json;
 }
+
+// One mesh holding several parts as separate pieces (scan/knee.ply=femur_r,tibia_r): each piece
+// to the part it fits, each part registered as a file of its own; against the truth.
+TEST(Registration, TwoPartsInOneMesh) {
+  for (const auto& [seed, vertices] : {std::pair<std::uint32_t, std::size_t>{21, kDense / 2}, {1, kDense / 4}}) {
+    const auto parts = make_patient(the_template().anatomy, {"femur_r", "tibia_r"}, warped(seed, vertices));
+    const auto truth = osteon::testing::truth_anatomy(parts);  // the two meshes concatenated, in order
+    TempDir tmp("onemesh");
+    ASSERT_TRUE(save_mesh(truth.mesh, tmp.dir / "knee.ply").has_value());
+    auto reg = register_patient(the_template(), {{tmp.dir / "knee.ply", {"femur_r", "tibia_r"}}});
+    ASSERT_TRUE(reg.has_value()) << reg.error().message;
+    fmt::print("{}", report_summary(*reg));
+    EXPECT_TRUE(reg->left_out.empty());
+    ASSERT_EQ(reg->parts.size(), 2u);  // one report per part
+    const auto e = compare_frames(reg->anatomy, truth, recipe_for({"thigh_r", "shin_r"}));
+    ASSERT_EQ(e.size(), 2u);
+    for (const auto& [bone, err] : e) {
+      EXPECT_LT(err.centre_mm, 1.0) << bone << " seed " << seed;
+      EXPECT_LT(err.axis_deg, 1.0) << bone << " seed " << seed;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace osteon::registration

@@ -54,8 +54,12 @@ struct RegisterOptions {
   double other_part_ratio = 0.75;
   std::size_t coarse_points = 400;   // patient points of the multi-start stage
   std::size_t fine_points = 4000;    // patient points of the final similarity
+  bool local_fit = true;             // small regions again from an affine fit of their own patch
   std::uint32_t seed = 1;            // subsampling (results are deterministic for a seed)
-  // Progress lines for a long run ("femur_r: similarity 12/24"); called from the calling thread.
+  // Meshes registered at once, each on its own thread (0: one per core). The cycle never runs
+  // this: it is load time.
+  unsigned threads = 0;
+  // Progress lines for a long run; called from the workers, one call at a time.
   std::function<void(std::string_view)> progress;
 };
 
