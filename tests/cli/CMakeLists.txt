@@ -9,10 +9,16 @@ if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
   list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _osteon_emulator)
 endif()
 target_compile_definitions(osteon_cli_tests PRIVATE OSTEON_EMULATOR="${_osteon_emulator}")
+# The sanitizer and cross builds run the registration cases that cover the command's paths only
+# (each registration is 10-30 s there); see tests/registration/CMakeLists.txt.
+if(CMAKE_CROSSCOMPILING OR OSTEON_SANITIZE)
+  target_compile_definitions(osteon_cli_tests PRIVATE OSTEON_REGISTRATION_SMALL=1)
+endif()
 
 # A whole synthetic patient: osteon register -> osteon export -> the Khronos glTF-Validator
 # (label host, like osteon_gltf_validator: node and npm).
-if(NOT CMAKE_CROSSCOMPILING)
+# Native, unsanitized builds only: 21 registrations are minutes under a sanitizer.
+if(NOT CMAKE_CROSSCOMPILING AND NOT OSTEON_SANITIZE)
   add_executable(osteon_test_make_patient make_patient.cpp)
   target_link_libraries(osteon_test_make_patient PRIVATE osteon_synthetic_patient osteon::anatomy)
   osteon_target_warnings(osteon_test_make_patient)

@@ -178,6 +178,9 @@ std::filesystem::path register_one_mesh(const TempDir& dir) {
 }
 
 TEST(CliRegister, OneMeshHoldingTwoPartsRegistersEachPartAndGivesTheSameThigh) {
+#ifdef OSTEON_REGISTRATION_SMALL
+  GTEST_SKIP() << "native builds only (OSTEON_REGISTRATION_SMALL)";
+#endif
   TempDir dir;
   const auto one = register_one_mesh(dir);
   ASSERT_FALSE(one.empty());
@@ -218,6 +221,9 @@ TEST(CliRegister, OneMeshHoldingTwoPartsRegistersEachPartAndGivesTheSameThigh) {
 // The one-file form keeps the tibia's regions too (it left them out before the file was split
 // into its pieces: tibia_intercondylar_r and tibia_malleolus_r under min_region_coverage).
 TEST(CliRegister, OneMeshHoldingTwoPartsGivesTheShinToo) {
+#ifdef OSTEON_REGISTRATION_SMALL
+  GTEST_SKIP() << "native builds only (OSTEON_REGISTRATION_SMALL)";
+#endif
   TempDir dir;
   const auto one = register_one_mesh(dir);
   ASSERT_FALSE(one.empty());

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <atomic>
 #include <map>
 #include <set>
 #include <fstream>
@@ -35,6 +36,14 @@ using osteon::testing::WarpOptions;
 constexpr std::size_t kDense = 2500;
 #else
 constexpr std::size_t kDense = 20000;
+#endif
+
+// The sanitizer and cross builds (small meshes, instrumented or emulated: each registration is
+// 10-30 s there) run a few cases that cover every stage; the rest run natively.
+#ifdef OSTEON_REGISTRATION_SMALL
+#define OSTEON_NATIVE_ONLY() GTEST_SKIP() << "native builds only (OSTEON_REGISTRATION_SMALL)"
+#else
+#define OSTEON_NATIVE_ONLY() static_cast<void>(0)
 #endif
 
 fs::path template_path() { return fs::path(OSTEON_SOURCE_DIR) / "data/template/template.json"; }
@@ -141,7 +150,11 @@ WarpOptions warped(std::uint32_t seed, std::size_t vertices = kDense) {
 // Known truth, as the issue asks: warped (smooth field 3 %, stretch 10 %), posed, mm, dense,
 // noised; here without the change of anteversion (its own test below).
 TEST(Registration, FemurWarpedFramesWithinOneMillimetreAndDegree) {
+#ifdef OSTEON_REGISTRATION_SMALL
+  for (std::uint32_t seed : {3u}) {
+#else
   for (std::uint32_t seed : {3u, 7u}) {
+#endif
     auto w = warped(seed);
     w.femur_anteversion_deg = 0.0;
     const auto parts = make_patient(the_template().anatomy, {"femur_r"}, w);
@@ -157,6 +170,7 @@ TEST(Registration, FemurWarpedFramesWithinOneMillimetreAndDegree) {
 // 0.2 mm, the X axis 1.7 degrees off (the condyles' labels slide about the shaft: the twist
 // is spread along a shaft whose shape does not show it). The issue's 1 degree is not met here.
 TEST(Registration, FemurWithAnteversionChange) {
+  OSTEON_NATIVE_ONLY();
   const auto parts = make_patient(the_template().anatomy, {"femur_r"}, warped(3));
   const auto got = registered(parts, "femur-antev");
   const auto e = compare_frames(got, osteon::testing::truth_anatomy(parts), recipe_for({"thigh_r"}));
@@ -168,6 +182,7 @@ TEST(Registration, FemurWithAnteversionChange) {
 // A whole patient: every part in one scan frame (one body similarity), each its own mesh; the
 // 13 seed bones against the truth's.
 TEST(Registration, WholePatientThirteenBones) {
+  OSTEON_NATIVE_ONLY();
   // Dense, the issue's 1 mm and 1 degree; the small meshes of the sanitizer and cross builds
   // (800 vertices a part: labels a few vertices wide) are held to 3 mm and 3 degrees.
 #ifdef OSTEON_REGISTRATION_SMALL
@@ -219,6 +234,7 @@ glm::dvec3 sphere_centre(const Anatomy& a, const std::string& region) {
 }
 
 TEST(Registration, RajagopalFemurHipCentre) {
+  OSTEON_NATIVE_ONLY();
   if (!fs::exists(opensim("r_femur.obj"))) GTEST_SKIP() << "no " << opensim("r_femur.obj");
   osteon::testing::Similarity S;
   auto part = resampled("r_femur.obj", 5, &S);
@@ -231,6 +247,7 @@ TEST(Registration, RajagopalFemurHipCentre) {
 }
 
 TEST(Registration, RajagopalHumerusGlenohumeralCentre) {
+  OSTEON_NATIVE_ONLY();
   if (!fs::exists(opensim("humerus_rv.obj"))) GTEST_SKIP();
   osteon::testing::Similarity S;
   auto part = resampled("humerus_rv.obj", 6, &S);
@@ -263,6 +280,7 @@ TEST(Registration, RajagopalHumerusGlenohumeralCentre) {
 // definition lets us check against the model's knee point is the position within the plateau's
 // plane (the knee point lies between the condyles, at the plateau's height only roughly).
 TEST(Registration, RajagopalTibiaKneePointInThePlateau) {
+  OSTEON_NATIVE_ONLY();
   if (!fs::exists(opensim("r_tibia.obj"))) GTEST_SKIP();
   osteon::testing::Similarity S;
   auto part = resampled("r_tibia.obj", 8, &S);
@@ -298,6 +316,7 @@ FemurAxis axis_of(const PatientPart& p, char side = 'r') {
 
 // A scan in two fields of view: the shaft between hip and knee not imaged (a third of it).
 TEST(Registration, FemurWithTheShaftCutOut) {
+  OSTEON_NATIVE_ONLY();
   auto w = warped(4);
   w.femur_anteversion_deg = 0.0;
   auto parts = make_patient(the_template().anatomy, {"femur_r"}, w);
@@ -318,6 +337,7 @@ TEST(Registration, FemurWithTheShaftCutOut) {
 // A knee only: the distal femur and the proximal tibia. The knee's regions are found; the head
 // and the malleolus are left out and say why.
 TEST(Registration, KneeOnly) {
+  OSTEON_NATIVE_ONLY();
   auto w = warped(9);
   w.femur_anteversion_deg = 0.0;
   auto parts = make_patient(the_template().anatomy, {"femur_r", "tibia_r"}, w);
@@ -346,6 +366,7 @@ TEST(Registration, KneeOnly) {
 
 // Holes in the femoral head (a segmentation's gaps): the head is still found, its centre kept.
 TEST(Registration, HolesInTheHead) {
+  OSTEON_NATIVE_ONLY();
   auto w = warped(12);
   w.femur_anteversion_deg = 0.0;
   auto parts = make_patient(the_template().anatomy, {"femur_r"}, w);
@@ -393,6 +414,7 @@ TEST(Registration, StlTriangleSoup) {
 
 // Units: the same femur in metres is registered as metres.
 TEST(Registration, MetresAreMetres) {
+  OSTEON_NATIVE_ONLY();
   auto w = warped(14, kDense / 2);
   w.units_per_metre = 1.0;
   w.noise_sigma = 0.0002;
@@ -435,6 +457,7 @@ std::vector<PatientInput> one(const PatientPart& p, const fs::path& dir, const s
 }
 
 TEST(RegistrationRefuses, ASphereAsAFemur) {
+  OSTEON_NATIVE_ONLY();
   Mesh sphere;
   const int n = 60;
   for (int i = 0; i <= n; ++i)
@@ -457,6 +480,7 @@ TEST(RegistrationRefuses, ASphereAsAFemur) {
 }
 
 TEST(RegistrationRefuses, AHumerusAsAFemur) {
+  OSTEON_NATIVE_ONLY();
   const auto parts = make_patient(the_template().anatomy, {"humerus_r"}, warped(15, kDense / 2));
   TempDir tmp("humerus");
   const auto m = refusal(one(parts[0], tmp.dir, "femur_r.ply"));
@@ -465,6 +489,7 @@ TEST(RegistrationRefuses, AHumerusAsAFemur) {
 }
 
 TEST(RegistrationRefuses, AFemurNamedTibia) {
+  OSTEON_NATIVE_ONLY();
   const auto parts = make_patient(the_template().anatomy, {"femur_r"}, warped(16, kDense / 2));
   TempDir tmp("tibia");
   const auto m = refusal(one(parts[0], tmp.dir, "tibia_r.ply"));
@@ -504,6 +529,7 @@ TEST(Registration, SavedManifestLoads) {
 // One mesh holding several parts as separate pieces (scan/knee.ply=femur_r,tibia_r): each piece
 // to the part it fits, each part registered as a file of its own; against the truth.
 TEST(Registration, TwoPartsInOneMesh) {
+  OSTEON_NATIVE_ONLY();
   for (const auto& [seed, vertices] : {std::pair<std::uint32_t, std::size_t>{21, kDense / 2}, {1, kDense / 4}}) {
     const auto parts = make_patient(the_template().anatomy, {"femur_r", "tibia_r"}, warped(seed, vertices));
     const auto truth = osteon::testing::truth_anatomy(parts);  // the two meshes concatenated, in order
@@ -523,5 +549,26 @@ TEST(Registration, TwoPartsInOneMesh) {
   }
 }
 
+
+// Two meshes on two workers give exactly what one worker gives (and, in the TSan build, no race:
+// this suite is in its filter).
+TEST(RegistrationThreads, TwoWorkersGiveWhatOneGives) {
+  const auto parts = make_patient(the_template().anatomy, {"tibia_r", "ulna_r"}, warped(22, 1000));
+  TempDir tmp("threads");
+  const auto inputs = write_parts(parts, tmp.dir);
+  std::atomic<int> lines{0};
+  RegisterOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  two.progress = [&](std::string_view) { ++lines; };
+  auto a = register_patient(the_template(), inputs, one);
+  auto b = register_patient(the_template(), inputs, two);
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  EXPECT_EQ(a->anatomy.regions, b->anatomy.regions);
+  EXPECT_EQ(a->skin, b->skin);
+  ASSERT_EQ(a->parts.size(), b->parts.size());
+  for (std::size_t i = 0; i < a->parts.size(); ++i) EXPECT_EQ(a->parts[i].rms, b->parts[i].rms);
+  EXPECT_GT(lines.load(), 4);
+}
 }  // namespace
 }  // namespace osteon::registration

@@ -125,7 +125,8 @@ std::optional<TemplatePart> extract_part(const Anatomy& tmpl, std::string_view p
     const auto end = i + 1 < tmpl.mesh_first_vertex.size() ? tmpl.mesh_first_vertex[i + 1]
                                                            : static_cast<std::uint32_t>(tmpl.mesh.vertices.size());
     TemplatePart out;
-    out.mesh.vertices.assign(tmpl.mesh.vertices.begin() + first, tmpl.mesh.vertices.begin() + end);
+    out.mesh.vertices.assign(tmpl.mesh.vertices.begin() + static_cast<std::ptrdiff_t>(first),
+                             tmpl.mesh.vertices.begin() + static_cast<std::ptrdiff_t>(end));
     for (const auto& t : tmpl.mesh.triangles) {
       if (t[0] < first || t[0] >= end || t[1] < first || t[1] >= end || t[2] < first || t[2] >= end) continue;
       out.mesh.triangles.push_back({t[0] - first, t[1] - first, t[2] - first});
