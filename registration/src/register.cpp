@@ -172,44 +172,48 @@ struct Input {
 };
 
 // A mesh holding several parts as separate pieces (connected components: a segmentation exports
-// one shell per bone) is split into one mesh per part, each piece going to the part it fits
-// best, so that each part is registered exactly as a file of its own would be. Empty when the
-// pieces do not give every part its own (one shell for two parts): then the parts are
-// registered together.
+// one shell per bone) is split into one mesh per part, so that each part is registered exactly
+// as a file of its own would be. Which piece is which part comes from the parts' arrangement (a
+// similarity of them all together). Empty when the pieces do not give every part its own (one
+// shell for two parts): then the parts are registered together.
 std::vector<Input> split_by_pieces(const Template& tmpl, const Input& x, const RegisterOptions& opt) {
   std::vector<Input> out;
   const auto comp = components(x.surface.points.size(), x.surface.triangles);
   std::size_t ncomp = 0;
   for (auto c : comp) ncomp = std::max<std::size_t>(ncomp, c + 1);
   if (ncomp < x.part_names.size() || ncomp > kMaxPieces) return out;
-  const double u0 = 1.0;  // scale-free: residuals are compared relative to each part's size
-  std::vector<Points> piece(ncomp);
-  for (std::size_t i = 0; i < comp.size(); ++i) piece[comp[i]].push_back(x.surface.points[i] / u0);
-  std::vector<std::unique_ptr<Group>> single;
-  for (const auto& name : x.part_names) single.push_back(make_group(tmpl, {tmpl.find(name)}, opt.seed));
+  // The parts placed together first (their arrangement says which piece is which: lumbar levels
+  // differ by size and shape only, and a similarity of one piece has its own scale), then each
+  // piece goes to the part most of its points are nearest to.
+  std::vector<const TemplatePart*> parts;
+  for (const auto& name : x.part_names) parts.push_back(tmpl.find(name));
+  const auto group = make_group(tmpl, parts, opt.seed);
+  const Group& g = *group;
+  const Principal raw = principal_axes(x.surface.points);
+  const double ratio = std::sqrt(std::max(raw.variances(0), 0.0)) / std::max(g.length * tmpl.metres_per_unit, 1e-300);
+  const double u = (ratio > std::sqrt(1000.0) ? 1000.0 : 1.0) * tmpl.metres_per_unit;
+  Points P(x.surface.points.size());
+  for (std::size_t i = 0; i < P.size(); ++i) P[i] = x.surface.points[i] / u;
+  const PointIndex pindex(P);
+  Points coarse, fine;
+  for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
+  for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
+  const Fit fit = fit_group(g, coarse, fine, principal_axes(P), pindex, true, nullptr);
+  const Similarity& T = fit.ms.best.T;
+  std::vector<std::vector<std::size_t>> votes(ncomp, std::vector<std::size_t>(parts.size(), 0));
+  std::vector<std::size_t> size(ncomp, 0);
+  for (std::size_t i = 0; i < P.size(); ++i) {
+    const auto hit = g.index->nearest(T.inverse(P[i]));
+    ++votes[comp[i]][g.triangle_part[g.samples.triangle[hit.index]]];
+    ++size[comp[i]];
+  }
   std::vector<std::uint32_t> owner(ncomp, 0xFFFFFFFFu);
   std::vector<std::size_t> owned(x.part_names.size(), 0);
   for (std::size_t c = 0; c < ncomp; ++c) {
-    if (piece[c].size() < 50) continue;  // a speck: no part's
-    // In the template's units (the unit factor from this piece's size, as for a whole mesh).
-    const Principal raw = principal_axes(piece[c]);
-    const double sp = std::sqrt(std::max(raw.variances(0), 0.0));
-    double best = std::numeric_limits<double>::infinity();
-    std::size_t bk = 0;
-    for (std::size_t k = 0; k < single.size(); ++k) {
-      const double ratio = sp / std::max(single[k]->length * tmpl.metres_per_unit, 1e-300);
-      const double u = (ratio > std::sqrt(1000.0) ? 1000.0 : 1.0) * tmpl.metres_per_unit;
-      Points P, cc;
-      for (const auto& q : piece[c]) P.push_back(q / u);
-      for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) cc.push_back(P[i]);
-      const double r = quick_rms(*single[k], cc, principal_axes(P)) / std::max(single[k]->rms_radius, 1e-300);
-      if (r < best) {
-        best = r;
-        bk = k;
-      }
-    }
+    if (size[c] < 50) continue;  // a speck: no part's
+    const auto bk = static_cast<std::size_t>(std::max_element(votes[c].begin(), votes[c].end()) - votes[c].begin());
     owner[c] = static_cast<std::uint32_t>(bk);
-    owned[bk] += piece[c].size();
+    owned[bk] += size[c];
   }
   if (std::any_of(owned.begin(), owned.end(), [](std::size_t n) { return n == 0; })) return out;
   for (std::size_t k = 0; k < x.part_names.size(); ++k) {

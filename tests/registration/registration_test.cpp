@@ -550,6 +550,28 @@ TEST(Registration, TwoPartsInOneMesh) {
 }
 
 
+// Which lumbar level: the five vertebrae share one topology and differ by size and shape only,
+// so a piece alone does not say its level; the spine as one mesh (five pieces) is placed as a
+// whole first, and each piece takes the level its place says. The L4 body against the truth.
+TEST(Registration, LumbarLevelsInOneMesh) {
+  OSTEON_NATIVE_ONLY();
+  const std::vector<std::string> levels{"lumbar1", "lumbar2", "lumbar3", "lumbar4", "lumbar5"};
+  const auto parts = make_patient(the_template().anatomy, levels, warped(23, kDense / 4));
+  const auto truth = osteon::testing::truth_anatomy(parts);
+  TempDir tmp("lumbar");
+  ASSERT_TRUE(save_mesh(truth.mesh, tmp.dir / "spine.ply").has_value());
+  auto reg = register_patient(the_template(), {{tmp.dir / "spine.ply", levels}});
+  ASSERT_TRUE(reg.has_value()) << reg.error().message;
+  fmt::print("{}", report_summary(*reg));
+  for (const char* r : {"l4_body", "lumbar_spine"}) {
+    ASSERT_TRUE(reg->anatomy.regions.contains(r)) << r;
+    const double d = glm::length(centre_of(reg->anatomy.mesh.vertices, reg->anatomy.regions.at(r)) -
+                                 centre_of(truth.mesh.vertices, truth.regions.at(r)));
+    fmt::print("{}: barycentre off by {:.3f} mm\n", r, d);
+    EXPECT_LT(d, 1.0) << r;
+  }
+}
+
 // Two meshes on two workers give exactly what one worker gives (and, in the TSan build, no race:
 // this suite is in its filter).
 TEST(RegistrationThreads, TwoWorkersGiveWhatOneGives) {
