@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -83,16 +84,31 @@ int RegisterCommand::run() const {
   if (!a.quiet) opt.progress = [](std::string_view s) { fmt::print(stderr, "osteon register: {}\n", s); };
   auto reg = registration::register_patient(*tmpl, inputs, opt);
   if (!reg) return bad(reg.error().message);
+  // Both or neither: the report to a temporary, the manifest (written whole), then the report
+  // into place; any failure removes what was written.
+  std::error_code ec;
+  const std::filesystem::path report_tmp = a.report + ".tmp";
   if (!a.report.empty()) {
-    const std::string text = registration::report_to_json(*reg);
-    const std::string tmp = a.report + ".tmp";
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
+    std::ofstream f(report_tmp, std::ios::binary | std::ios::trunc);
+    f << registration::report_to_json(*reg);
     f.close();
-    if (!f || std::rename(tmp.c_str(), a.report.c_str()) != 0)
+    if (!f) {
+      std::filesystem::remove(report_tmp, ec);
       return bad(fmt::format("{}: cannot write the report", a.report));
+    }
   }
-  if (auto ok = registration::save_registration(*reg, a.out); !ok) return bad(ok.error().message);
+  if (auto ok = registration::save_registration(*reg, a.out); !ok) {
+    if (!a.report.empty()) std::filesystem::remove(report_tmp, ec);
+    return bad(ok.error().message);
+  }
+  if (!a.report.empty()) {
+    std::filesystem::rename(report_tmp, a.report, ec);
+    if (ec) {
+      std::filesystem::remove(report_tmp, ec);
+      std::filesystem::remove(a.out, ec);
+      return bad(fmt::format("{}: cannot write the report", a.report));
+    }
+  }
   if (!a.quiet) fmt::print(stderr, "{}", registration::report_summary(*reg));
   return 0;
 }

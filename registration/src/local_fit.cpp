@@ -8,10 +8,11 @@
 
 namespace osteon::registration::detail {
 
-Points fit_patch_affine(const Points& placed, const std::vector<std::uint32_t>& patch, const LocalTarget& target,
-                        double max_distance, int iterations) {
+std::optional<Points> fit_patch_affine(const Points& placed, const std::vector<std::uint32_t>& patch,
+                                       const LocalTarget& target, double max_distance, int iterations) {
   Points out = placed;
-  if (patch.size() < 12) return out;
+  if (patch.size() < 12) return std::nullopt;
+  bool fitted = false;
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (auto v : patch) c += placed[v];
   c /= static_cast<double>(patch.size());
@@ -36,11 +37,13 @@ Points fit_patch_affine(const Points& placed, const std::vector<std::uint32_t>& 
     if (used < 12) break;
     const Eigen::Matrix<double, 4, 3> X = M.ldlt().solve(B);
     if (!X.allFinite()) break;
+    fitted = true;
     const Eigen::Matrix<double, 3, 4> next = X.transpose();
     const double change = (next - A).norm();
     A = next;
     if (change < 1e-9) break;
   }
+  if (!fitted) return std::nullopt;
   for (auto v : patch) {
     const Eigen::Vector4d x((placed[v] - c).x(), (placed[v] - c).y(), (placed[v] - c).z(), 1.0);
     out[v] = A * x;

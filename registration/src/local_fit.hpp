@@ -8,6 +8,7 @@
 // pair, a head and neck), keeps the template's material layout there.
 #include "surface.hpp"
 
+#include <optional>
 #include <vector>
 
 namespace osteon::registration::detail {
@@ -19,8 +20,10 @@ struct LocalTarget {
 };
 
 // `placed`: the template's vertices after the similarity. Returns them with the patch's
-// vertices moved by the fitted affine map (the others unchanged).
-[[nodiscard]] Points fit_patch_affine(const Points& placed, const std::vector<std::uint32_t>& patch,
-                                      const LocalTarget& target, double max_distance, int iterations = 30);
+// vertices moved by the fitted affine map (the others unchanged); nothing when the patch found
+// too little scan to fit (the caller keeps the non-rigid result).
+[[nodiscard]] std::optional<Points> fit_patch_affine(const Points& placed, const std::vector<std::uint32_t>& patch,
+                                                     const LocalTarget& target, double max_distance,
+                                                     int iterations = 30);
 
 }  // namespace osteon::registration::detail

@@ -72,7 +72,7 @@ NonrigidResult nonrigid_icp(const Points& vertices, const Triangles& triangles, 
   std::vector<Eigen::Vector3d> target_pt(n);
   std::vector<double> w(n, 0.0);
   std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(16 * n + 8 * edges.size());
+  trip.reserve(16 * n + 40 * edges.size() + 144 * target.pulling.size());
   // Vertex -> incident triangles (CSR), for the closest points of the symmetric term.
   std::vector<std::uint32_t> tri_start(n + 1, 0), tri_of;
   for (const auto& t : triangles)

@@ -20,6 +20,7 @@
 #include <mutex>
 #include <optional>
 #include <set>
+#include <system_error>
 #include <thread>
 
 namespace osteon::registration {
@@ -199,6 +200,7 @@ std::vector<Input> split_by_pieces(const Template& tmpl, const Input& x, const R
   for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
   for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
   const Fit fit = fit_group(g, coarse, fine, principal_axes(P), pindex, true, nullptr);
+  if (!(fit.relative <= opt.max_relative_rms)) return out;  // no arrangement to trust: together
   const Similarity& T = fit.ms.best.T;
   std::vector<std::vector<std::size_t>> votes(ncomp, std::vector<std::size_t>(parts.size(), 0));
   std::vector<std::size_t> size(ncomp, 0);
@@ -289,7 +291,7 @@ const auto t0 = Clock::now();
   say(fmt::format("{}: similarity: {} starts{}, scale {:.4f}, residual {:.3g} {} ({:.2f} % of the part's size)", x.file,
                   rep.starts, extended ? " (partial scan: shifted starts too)" : "", T.s, rep.similarity_rms,
                   rep.units, 100.0 * fit.relative));
-  if (fit.relative > opt.max_relative_rms) {
+  if (!(fit.relative <= opt.max_relative_rms)) {  // (NaN included)
     // Name what it does look like.
     std::string best_name;
     double best_rel = fit.relative;
@@ -466,7 +468,9 @@ const auto t0 = Clock::now();
         }
       }
       if (static_cast<double>(patch.size()) > kMaxPatchShare * static_cast<double>(own_vertices)) continue;
-      const Points fitted = fit_patch_affine(placed, patch, lt, max_dist);
+      const auto fit_or = fit_patch_affine(placed, patch, lt, max_dist);
+      if (!fit_or) continue;  // too little scan around it: the non-rigid labels stand
+      const Points& fitted = *fit_or;
       Triangles tris;
       std::vector<std::uint32_t> tri_part;
       for (std::size_t ti = 0; ti < g.triangles.size(); ++ti) {
@@ -540,12 +544,15 @@ const auto t0 = Clock::now();
 }  // namespace
 
 Result<Registration> register_patient(const Template& tmpl, const std::vector<PatientInput>& inputs,
-                                      const RegisterOptions& opt) {
+                                      const RegisterOptions& options) {
   const auto t_all = Clock::now();
   auto say = [&](const std::string& s) {
-    if (opt.progress) opt.progress(s);
+    if (options.progress) options.progress(s);
   };
   if (inputs.empty()) return fail(ErrorKind::invalid, "register: no patient meshes given");
+  RegisterOptions opt = options;
+  opt.coarse_points = std::max<std::size_t>(opt.coarse_points, 50);
+  opt.fine_points = std::max<std::size_t>(opt.fine_points, 200);
   // Read and check every input before any work.
   std::vector<Input> in;
   std::set<std::string> claimed;
@@ -568,6 +575,14 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
     if (x.surface.points.size() < 10)
       return fail(ErrorKind::invalid, fmt::format("{}: only {} distinct vertices: not a bone surface", x.file,
                                                   x.surface.points.size()));
+    if (x.surface.triangles.empty())
+      return fail(ErrorKind::invalid, fmt::format("{}: no triangles (a point cloud): a surface mesh is needed", x.file));
+    {
+      const Principal pc = principal_axes(x.surface.points);
+      if (!pc.variances.allFinite() || !(pc.variances(1) > 0.0))
+        return fail(ErrorKind::invalid,
+                    fmt::format("{}: its vertices span no surface (collinear, or coordinates too large)", x.file));
+    }
     x.origin = in.size();
     in.push_back(std::move(x));
   }
@@ -576,7 +591,12 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
   std::vector<const Input*> work;
   for (const auto& x : in) {
     if (x.part_names.size() > 1) {
-      auto split = split_by_pieces(tmpl, x, opt);
+      std::vector<Input> split;
+      try {
+        split = split_by_pieces(tmpl, x, opt);
+      } catch (const std::exception& e) {
+        return fail(ErrorKind::internal, fmt::format("{}: registration failed: {}", x.file, e.what()));
+      }
       if (!split.empty()) {
         say(fmt::format("{}: {} parts in separate pieces: each registered on its own", x.file, split.size()));
         for (auto& p : split) work.push_back(&pieces.emplace_back(std::move(p)));
@@ -607,7 +627,13 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
     const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
     const auto n = static_cast<unsigned>(std::min<std::size_t>(opt.threads > 0 ? opt.threads : hw, work.size()));
     std::vector<std::thread> pool;
-    for (unsigned k = 1; k < n; ++k) pool.emplace_back(worker);
+    for (unsigned k = 1; k < n; ++k) {
+      try {
+        pool.emplace_back(worker);
+      } catch (const std::system_error&) {  // no more threads: those started do the work
+        break;
+      }
+    }
     worker();
     for (auto& t : pool) t.join();
   }

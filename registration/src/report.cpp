@@ -48,11 +48,20 @@ Result<void> save_registration(const Registration& reg, const std::filesystem::p
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) return fail(ErrorKind::io, fmt::format("{}: cannot open for writing", out.string()));
     f << doc.dump() << '\n';
-    if (!f) return fail(ErrorKind::io, fmt::format("{}: write failed", out.string()));
+    f.close();
+    if (!f) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      return fail(ErrorKind::io, fmt::format("{}: write failed", out.string()));
+    }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, out, ec);
-  if (ec) return fail(ErrorKind::io, fmt::format("{}: cannot write: {}", out.string(), ec.message()));
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(tmp, ec);
+    return fail(ErrorKind::io, fmt::format("{}: cannot write: {}", out.string(), why));
+  }
   return {};
 }
 

@@ -1,8 +1,6 @@
 #pragma once
 // Label transfer: each patient point takes the regions of the closest point of the deformed
-// template's surface. The closest point's barycentric weights over its triangle's corners
-// interpolate each region's indicator; the point is in the region when that is above one half
-// (so a region's border falls at mid-edge of the template, as subdividing a labelled mesh does).
+// template's surface.
 // It also takes the part of that triangle (for the skin) and its distance (the residual).
 #include "surface.hpp"
 

@@ -256,6 +256,16 @@ TEST(CliRegister, RefusalsExitTwoNamingTheFileAndWriteNothing) {
   EXPECT_TRUE(one_line(h)) << h.err;
   EXPECT_FALSE(std::filesystem::exists(out));
 
+  // A manifest that cannot be written (-o names a folder): neither it nor the report is left.
+  std::filesystem::create_directories(dir.path() / "taken.json");
+  const Outcome w = run("register " + (dir.path() / "x.ply").string() + "=femur_r -o " +
+                            (dir.path() / "taken.json").string() + " --report " + report.string(),
+                        dir);
+  EXPECT_EQ(w.status, 2) << w.err;
+  EXPECT_NE(w.err.find("taken.json"), std::string::npos) << w.err;
+  EXPECT_FALSE(std::filesystem::exists(report));
+  EXPECT_FALSE(std::filesystem::exists(report.string() + ".tmp"));
+
   // A template that is not there.
   const auto none = dir.path() / "no-such-template.json";
   const Outcome t = run("register --template " + none.string() + " " + (dir.path() / "x.ply").string() + "=femur_r" + tail, dir);

@@ -448,6 +448,19 @@ TEST(RegistrationRefuses, EmptyUnreadableUnknownPart) {
   EXPECT_NE(m.find("part 'hand_r' is not in the template"), std::string::npos) << m;
   m = refusal({{tmp.dir / "spleen.obj", {}}});
   EXPECT_NE(m.find("part 'spleen' is not in the template"), std::string::npos) << m;
+  {  // vertices and no faces: a point cloud
+    std::ofstream f(tmp.dir / "tibia_r.obj");
+    for (int i = 0; i < 40; ++i) f << "v " << i << " " << (i * i) % 7 << " " << (i * 3) % 11 << "\n";
+  }
+  m = refusal({{tmp.dir / "tibia_r.obj", {}}});
+  EXPECT_NE(m.find("tibia_r.obj: no triangles (a point cloud)"), std::string::npos) << m;
+  {  // collinear
+    std::ofstream f(tmp.dir / "ulna_r.obj");
+    for (int i = 0; i < 40; ++i) f << "v " << i << " " << 2 * i << " " << 3 * i << "\n";
+    for (int i = 0; i + 2 < 40; ++i) f << "f " << i + 1 << " " << i + 2 << " " << i + 3 << "\n";
+  }
+  m = refusal({{tmp.dir / "ulna_r.obj", {}}});
+  EXPECT_NE(m.find("ulna_r.obj: its vertices span no surface"), std::string::npos) << m;
 }
 
 std::vector<PatientInput> one(const PatientPart& p, const fs::path& dir, const std::string& file,

@@ -16,9 +16,11 @@
 //      opposed normals rejected), plus a symmetric term (each patient point pulls the closest
 //      point of the deformed surface, so vertices cannot slide along it), each step one sparse
 //      Cholesky solve (Eigen); a coarse template part is subdivided once first;
-//   5. transfer: each patient vertex takes the regions of the closest point of the deformed
-//      template's surface (barycentric weights over the triangle's corners, in when above one
-//      half), and its part for the skin.
+//   5. local fit: a region that is a small part of its bone is placed again by an affine ICP
+//      of its own patch of the template (local_fit.hpp);
+//   6. transfer: each patient vertex takes the regions of the closest point of the deformed
+//      template's surface (in a region when every corner of the triangle it leans on is), and
+//      its part for the skin.
 // A region whose template vertices mostly found no patient surface (a cut scan) is left out and
 // reported. Memory is linear in the vertex counts.
 #include <osteon/anatomy/manifest.hpp>
