@@ -301,7 +301,8 @@ TEST(FramesPartial, AKneeOnlyGivesTheShinAndNamesWhatEveryOtherBoneLacks) {
   EXPECT_EQ(shin.parent, std::optional<std::string>("thigh_l"));  // as the recipe says, though skipped
   EXPECT_EQ(shin.parent_index, -1);                               // no computed ancestor
   // The same frame as on the whole model (its X from the femoral condyles).
-  const auto& whole = bone(frames_of(full), "shin_l");
+  const auto all = frames_of(full);  // (kept: `bone` returns a reference into it)
+  const auto& whole = bone(all, "shin_l");
   expect_frame_near(shin.frame, whole.frame, 0.0, "shin_l");
   EXPECT_EQ(skipped_text(f->skipped), skipped_text(knee_only_skipped()));
   // The real-time core's input names no parent that is not there.
