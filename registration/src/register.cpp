@@ -579,7 +579,7 @@ Result<Registration> register_patient(const Template& tmpl, const std::vector<Pa
       return fail(ErrorKind::invalid, fmt::format("{}: no triangles (a point cloud): a surface mesh is needed", x.file));
     {
       const Principal pc = principal_axes(x.surface.points);
-      if (!pc.variances.allFinite() || !(pc.variances(1) > 0.0))
+      if (!pc.variances.allFinite() || !(pc.variances(1) > 1e-12 * pc.variances(0)))  // (relative: rounding)
         return fail(ErrorKind::invalid,
                     fmt::format("{}: its vertices span no surface (collinear, or coordinates too large)", x.file));
     }

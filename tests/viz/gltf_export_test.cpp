@@ -162,7 +162,10 @@ TEST(GltfExport, MillimetreManifestExportsMetres) {
     const double len = std::hypot(a[0], a[1], a[2]);
     ASSERT_GT(len, 0.0) << gm.nodes[b].name;
     for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(c[k], a[k], 1e-9 * len) << gm.nodes[b].name << " translation " << k;
-    for (std::size_t k = 0; k < 4; ++k) EXPECT_NEAR(gmm.nodes[b].rotation[k], gm.nodes[b].rotation[k], 1e-9) << gm.nodes[b].name;
+    // The same rotation: q and -q are one (aarch64's rounding of the mm frames picked the other sign).
+    double dot = 0.0;
+    for (std::size_t k = 0; k < 4; ++k) dot += gmm.nodes[b].rotation[k] * gm.nodes[b].rotation[k];
+    EXPECT_NEAR(std::abs(dot), 1.0, 1e-9) << gm.nodes[b].name;
   }
   const auto ibm_m = read<float>(gm, gm.skins[0].inverseBindMatrices);
   const auto ibm_mm = read<float>(gmm, gmm.skins[0].inverseBindMatrices);
