@@ -73,17 +73,7 @@ NonrigidResult nonrigid_icp(const Points& vertices, const Triangles& triangles, 
   std::vector<double> w(n, 0.0);
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(16 * n + 40 * edges.size() + 144 * target.pulling.size());
-  // Vertex -> incident triangles (CSR), for the closest points of the symmetric term.
-  std::vector<std::uint32_t> tri_start(n + 1, 0), tri_of;
-  for (const auto& t : triangles)
-    for (auto v : t) ++tri_start[v + 1];
-  for (std::size_t i = 0; i < n; ++i) tri_start[i + 1] += tri_start[i];
-  tri_of.resize(tri_start.back());
-  {
-    std::vector<std::uint32_t> fill(tri_start.begin(), tri_start.end() - 1);
-    for (std::size_t ti = 0; ti < triangles.size(); ++ti)
-      for (auto v : triangles[ti]) tri_of[fill[v]++] = static_cast<std::uint32_t>(ti);
-  }
+  const ClosestPoint closest(n, triangles);  // for the symmetric term
   const double pull_weight =
       target.pulling.empty() ? 0.0 : static_cast<double>(n) / static_cast<double>(target.pulling.size());
   std::vector<PointIndex::Hit> hits;
@@ -121,22 +111,10 @@ NonrigidResult nonrigid_icp(const Points& vertices, const Triangles& triangles, 
         const PointIndex vindex(current);
         for (auto pi : target.pulling) {
           const Eigen::Vector3d& p = (*target.points)[pi];
-          vindex.nearest(p, 3, hits);
-          double best = std::numeric_limits<double>::infinity();
-          std::uint32_t bt = 0;
-          Eigen::Vector3d bw(1.0, 0.0, 0.0);
-          for (const auto& h : hits) {
-            for (auto k = tri_start[h.index]; k < tri_start[h.index + 1]; ++k) {
-              const auto& t = triangles[tri_of[k]];
-              const Eigen::Vector3d wts = closest_on_triangle(p, current[t[0]], current[t[1]], current[t[2]]);
-              const double d2 = (wts(0) * current[t[0]] + wts(1) * current[t[1]] + wts(2) * current[t[2]] - p).squaredNorm();
-              if (d2 < best) {
-                best = d2;
-                bt = tri_of[k];
-                bw = wts;
-              }
-            }
-          }
+          const auto hit = closest(p, current, vindex, 3, hits);
+          const double best = hit.found ? hit.squared_distance : std::numeric_limits<double>::infinity();
+          const std::uint32_t bt = hit.triangle;
+          const Eigen::Vector3d& bw = hit.weights;
           if (!(best <= options.max_distance * options.max_distance * L * L)) continue;
           const auto& t = triangles[bt];
           const Eigen::Vector3d pn = (p - c) / L;

@@ -163,6 +163,33 @@ Eigen::Vector2d shape_of(const Principal& p) {
   return {std::sqrt(std::max(p.variances(1), 0.0) / v0), std::sqrt(std::max(p.variances(2), 0.0) / v0)};
 }
 
+// A scan in the template's units: metres or millimetres decided from its size against the
+// group's (a factor of 1000 apart, far more than people differ), its points scaled, indexed,
+// subsampled for the similarity.
+struct Scan {
+  bool mm = false;
+  double u = 1.0;  // patient units per template unit
+  Points P;
+  std::unique_ptr<PointIndex> index;
+  Points coarse, fine;
+  Principal pc;
+};
+
+Scan scan_in_template_units(const Surface& surface, const Group& g, const Template& tmpl, const RegisterOptions& opt) {
+  Scan sc;
+  const Principal raw = principal_axes(surface.points);
+  const double ratio = std::sqrt(std::max(raw.variances(0), 0.0)) / std::max(g.length * tmpl.metres_per_unit, 1e-300);
+  sc.mm = ratio > std::sqrt(1000.0);
+  sc.u = (sc.mm ? 1000.0 : 1.0) * tmpl.metres_per_unit;
+  sc.P.resize(surface.points.size());
+  for (std::size_t i = 0; i < sc.P.size(); ++i) sc.P[i] = surface.points[i] / sc.u;
+  sc.index = std::make_unique<PointIndex>(sc.P);
+  for (auto i : subsample(sc.P.size(), opt.coarse_points, opt.seed)) sc.coarse.push_back(sc.P[i]);
+  for (auto i : subsample(sc.P.size(), opt.fine_points, opt.seed + 1)) sc.fine.push_back(sc.P[i]);
+  sc.pc = principal_axes(sc.P);
+  return sc;
+}
+
 struct Input {
   std::string file;
   std::vector<std::string> part_names;
@@ -190,16 +217,9 @@ std::vector<Input> split_by_pieces(const Template& tmpl, const Input& x, const R
   for (const auto& name : x.part_names) parts.push_back(tmpl.find(name));
   const auto group = make_group(tmpl, parts, opt.seed);
   const Group& g = *group;
-  const Principal raw = principal_axes(x.surface.points);
-  const double ratio = std::sqrt(std::max(raw.variances(0), 0.0)) / std::max(g.length * tmpl.metres_per_unit, 1e-300);
-  const double u = (ratio > std::sqrt(1000.0) ? 1000.0 : 1.0) * tmpl.metres_per_unit;
-  Points P(x.surface.points.size());
-  for (std::size_t i = 0; i < P.size(); ++i) P[i] = x.surface.points[i] / u;
-  const PointIndex pindex(P);
-  Points coarse, fine;
-  for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
-  for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
-  const Fit fit = fit_group(g, coarse, fine, principal_axes(P), pindex, true, nullptr);
+  const Scan sc = scan_in_template_units(x.surface, g, tmpl, opt);
+  const Points& P = sc.P;
+  const Fit fit = fit_group(g, sc.coarse, sc.fine, sc.pc, *sc.index, true, nullptr);
   if (!(fit.relative <= opt.max_relative_rms)) return out;  // no arrangement to trust: together
   const Similarity& T = fit.ms.best.T;
   std::vector<std::vector<std::size_t>> votes(ncomp, std::vector<std::size_t>(parts.size(), 0));
@@ -263,20 +283,14 @@ const auto t0 = Clock::now();
   const Group& g = *group;
 
   // Units: a factor of 1000 between metres and millimetres dwarfs people's differences.
-  const Principal raw_pc = principal_axes(x.surface.points);
-  const double sigma_patient = std::sqrt(std::max(raw_pc.variances(0), 0.0));
-  const double sigma_template_m = g.length * tmpl.metres_per_unit;
-  const double ratio = sigma_patient / std::max(sigma_template_m, 1e-300);
-  const bool mm = ratio > std::sqrt(1000.0);
-  rep.units = mm ? "mm" : "m";
-  const double u = (mm ? 1000.0 : 1.0) * tmpl.metres_per_unit;  // patient units per template unit
-  Points P(x.surface.points.size());
-  for (std::size_t i = 0; i < P.size(); ++i) P[i] = x.surface.points[i] / u;
-  const PointIndex pindex(P);
-  Points coarse, fine;
-  for (auto i : subsample(P.size(), opt.coarse_points, opt.seed)) coarse.push_back(P[i]);
-  for (auto i : subsample(P.size(), opt.fine_points, opt.seed + 1)) fine.push_back(P[i]);
-  const Principal pc = principal_axes(P);
+  const Scan sc = scan_in_template_units(x.surface, g, tmpl, opt);
+  rep.units = sc.mm ? "mm" : "m";
+  const double u = sc.u;
+  const Points& P = sc.P;
+  const PointIndex& pindex = *sc.index;
+  const Points& coarse = sc.coarse;
+  const Points& fine = sc.fine;
+  const Principal& pc = sc.pc;
 
   // Similarity from several starts.
   bool extended = false;

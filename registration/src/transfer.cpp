@@ -45,6 +45,36 @@ namespace {
 constexpr double kInside = 1.0 - 1e-6;
 }  // namespace
 
+ClosestPoint::ClosestPoint(std::size_t vertex_count, const Triangles& triangles)
+    : triangles_(&triangles), start_(vertex_count + 1, 0) {
+  for (const auto& t : triangles)
+    for (auto v : t) ++start_[v + 1];
+  for (std::size_t i = 0; i < vertex_count; ++i) start_[i + 1] += start_[i];
+  tri_of_.resize(start_.back());
+  std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+  for (std::size_t ti = 0; ti < triangles.size(); ++ti)
+    for (auto v : triangles[ti]) tri_of_[fill[v]++] = static_cast<std::uint32_t>(ti);
+}
+
+ClosestPoint::Hit ClosestPoint::operator()(const Eigen::Vector3d& p, const Points& V, const PointIndex& index,
+                                           std::size_t k, std::vector<PointIndex::Hit>& scratch) const {
+  Hit best;
+  best.squared_distance = std::numeric_limits<double>::infinity();
+  index.nearest(p, k, scratch);
+  for (const auto& h : scratch) {
+    for (auto j = start_[h.index]; j < start_[h.index + 1]; ++j) {
+      const auto ti = tri_of_[j];
+      const auto& t = (*triangles_)[ti];
+      const Eigen::Vector3d w = closest_on_triangle(p, V[t[0]], V[t[1]], V[t[2]]);
+      const double d2 = (w(0) * V[t[0]] + w(1) * V[t[1]] + w(2) * V[t[2]] - p).squaredNorm();
+      if (d2 < best.squared_distance) {
+        best = {true, ti, w, d2};
+      }
+    }
+  }
+  return best;
+}
+
 TransferResult transfer_labels(const TransferSource& src, const Points& patient, double max_distance) {
   const Points& V = *src.vertices;
   const Triangles& T = *src.triangles;
@@ -53,40 +83,16 @@ TransferResult transfer_labels(const TransferSource& src, const Points& patient,
   out.point_part.assign(patient.size(), 0);
   out.distance.assign(patient.size(), std::numeric_limits<double>::infinity());
   if (V.empty() || T.empty()) return out;
-  // Vertex -> incident triangles (CSR).
-  std::vector<std::uint32_t> start(V.size() + 1, 0), tri_of;
-  for (const auto& t : T)
-    for (auto v : t) ++start[v + 1];
-  for (std::size_t i = 0; i < V.size(); ++i) start[i + 1] += start[i];
-  tri_of.resize(start.back());
-  {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t ti = 0; ti < T.size(); ++ti)
-      for (auto v : T[ti]) tri_of[fill[v]++] = static_cast<std::uint32_t>(ti);
-  }
+  const ClosestPoint closest(V.size(), T);
   const PointIndex index(V);
   std::vector<PointIndex::Hit> hits;
   std::vector<std::uint16_t> cand;
   for (std::size_t pi = 0; pi < patient.size(); ++pi) {
     const Eigen::Vector3d& p = patient[pi];
-    index.nearest(p, 4, hits);
-    double best = std::numeric_limits<double>::infinity();
-    std::uint32_t best_t = 0;
-    Eigen::Vector3d best_w(1.0, 0.0, 0.0);
-    for (const auto& h : hits) {
-      for (auto k = start[h.index]; k < start[h.index + 1]; ++k) {
-        const auto ti = tri_of[k];
-        const auto& t = T[ti];
-        const Eigen::Vector3d wts = closest_on_triangle(p, V[t[0]], V[t[1]], V[t[2]]);
-        const Eigen::Vector3d q = wts(0) * V[t[0]] + wts(1) * V[t[1]] + wts(2) * V[t[2]];
-        const double d2 = (q - p).squaredNorm();
-        if (d2 < best) {
-          best = d2;
-          best_t = ti;
-          best_w = wts;
-        }
-      }
-    }
+    const auto hit = closest(p, V, index, 4, hits);
+    const double best = hit.found ? hit.squared_distance : std::numeric_limits<double>::infinity();
+    const std::uint32_t best_t = hit.triangle;
+    const Eigen::Vector3d& best_w = hit.weights;
     if (!std::isfinite(best)) continue;  // an isolated template vertex (no triangle): no label
     out.distance[pi] = std::sqrt(best);
     out.point_part[pi] = (*src.triangle_part)[best_t];

@@ -23,6 +23,26 @@ struct TransferResult {
   std::vector<double> distance;                           // per patient point, to the deformed surface
 };
 
+// The closest point of a triangle mesh's surface to a query: the triangles around the k nearest
+// vertices are searched (vertex -> incident triangles built once; the vertices may move between
+// queries, as the non-rigid stage's do: pass the index over their current positions).
+class ClosestPoint {
+ public:
+  ClosestPoint(std::size_t vertex_count, const Triangles& triangles);
+  struct Hit {
+    bool found = false;            // false: the nearest vertices have no triangle
+    std::uint32_t triangle = 0;
+    Eigen::Vector3d weights{1.0, 0.0, 0.0};  // barycentric, over the triangle's corners
+    double squared_distance = 0.0;
+  };
+  [[nodiscard]] Hit operator()(const Eigen::Vector3d& p, const Points& vertices, const PointIndex& index,
+                               std::size_t k, std::vector<PointIndex::Hit>& scratch) const;
+
+ private:
+  const Triangles* triangles_;
+  std::vector<std::uint32_t> start_, tri_of_;  // CSR: vertex -> incident triangles
+};
+
 // Points farther than `max_distance` from the surface take no region (they keep their part).
 [[nodiscard]] TransferResult transfer_labels(const TransferSource& source, const Points& patient, double max_distance);
 
